@@ -29,7 +29,7 @@ class Calendar {
     cur_ = 0;
     head_.assign(nb_ + 1, -1);  // last list: overflow
     node_.assign(n, Node{std::numeric_limits<double>::infinity(), -1, -1, kNone, 0});
-    heap_.assign(n, 0);
+    heap_.assign(n + 1, 0);
     hsize_ = 0;
     // Worth it only when the queue's nodes do not stay in cache (measured: +6-9% at N = 1e6,
     // -1% at N = 1e4).
@@ -110,7 +110,7 @@ class Calendar {
  private:
   inline bool less(int a, int b) const {
     double ka = node_[a].key, kb = node_[b].key;
-    return ka < kb || (ka == kb && a < b);
+    return (ka < kb) | ((ka == kb) & (a < b));  // one branch, not two
   }
 
   // Software pipeline over the next bucket's list: one node per pop, so that its nodes and
@@ -201,11 +201,9 @@ class Calendar {
     for (;;) {
       int c = 2 * pos + 1;
       if (c >= hsize_) break;
-      int cc = heap_[c];
-      if (c + 1 < hsize_ && less(heap_[c + 1], cc)) {
-        ++c;
-        cc = heap_[c];
-      }
+      // Smaller child without a branch (heap_ has one spare slot for heap_[c + 1]).
+      c += (c + 1 < hsize_) & less(heap_[c + 1], heap_[c]);
+      const int cc = heap_[c];
       if (!less(cc, i)) break;
       heap_[pos] = cc;
       node_[cc].prv = pos;

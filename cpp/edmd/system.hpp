@@ -143,6 +143,10 @@ class System : public SystemBase {
       throw std::invalid_argument("box too small: need at least 3 cells of the largest contact "
                                   "distance per side");
     w = L / nc;
+    // Cell walls: bnd[c] = c * w, bnd[nc] = L exactly (the values crossing_time snaps to).
+    bnd.resize(nc + 1);
+    for (int c = 0; c < nc; ++c) bnd[c] = c * w;
+    bnd[nc] = L;
     // Blocked cell layout (4x4x4 in 3D, 8x8 in 2D): a 3^D neighbourhood touches few cache
     // lines of head[], and the cell-sorted particle order is local in all directions.
     // Cell index = sum over axes of cpart[k][coordinate].
@@ -559,6 +563,7 @@ class System : public SystemBase {
   double L, w;
   int nc, ncell;
   std::vector<int32_t> cpart[D];
+  std::vector<double> bnd;
   bool multi;
   double sig[2][2], sig2[2][2], mass[2];
   Counters cnt;
@@ -756,28 +761,21 @@ class System : public SystemBase {
     roots(K, nk, best_dt, best_j);
   }
 
+  // Branch-free: the signs of the velocity components are random, so branches on them
+  // mispredict about half the time. Ties go to the lowest axis.
   inline void crossing_time(int i, Event& e) const {
     const Hot& h = hot[i];
     double best = kInf;
     int dir = -1;
     for (int k = 0; k < D; ++k) {
-      double v = h.v[k];
-      int c = ev[i].cc[k];
-      double tk;
-      if (v > 0) {
-        double hi = (c + 1 == nc) ? L : (c + 1) * w;
-        tk = (hi - h.x[k]) / v;
-      } else if (v < 0) {
-        double lo = c * w;
-        tk = (lo - h.x[k]) / v;
-      } else {
-        continue;
-      }
-      if (tk < 0) tk = 0;
-      if (tk < best) {
-        best = tk;
-        dir = 2 * k + (v > 0 ? 1 : 0);
-      }
+      const double v = h.v[k];
+      const int up = v > 0;
+      double tk = (bnd[ev[i].cc[k] + up] - h.x[k]) / v;
+      tk = tk > 0 ? tk : 0.0;
+      tk = v != 0.0 ? tk : kInf;
+      const int lt = tk < best;
+      best = std::min(tk, best);
+      dir += (2 * k + up - dir) * lt;  // select without a branch
     }
     e.tcross = h.t + best;
     e.cdir = dir;
@@ -801,13 +799,17 @@ class System : public SystemBase {
       const int h = head[c];
       g.first[m] = h;
       for (int k = 0; k < D; ++k) g.shift[m][k] = s[k];
-      __builtin_prefetch(&hot[h < 0 ? i : h]);
+      // Branch-free (an empty cell prefetches slot 0): a branch on h < 0 mispredicts
+      // about every other cell.
+      __builtin_prefetch(&hot[h & ~(h >> 31)]);
       m += h >= 0;
     });
     g.m = m;
   }
   // Phase 2: earliest collision with the gathered particles, then schedule.
-  inline void predict_gathered(int i, double t, const Gathered& g) {
+  // queued: i still holds a queue entry (a collision partner); otherwise it was popped or
+  // the queue is new. Known at every call site, so the queue needs no "is it in?" branch.
+  inline void predict_gathered(int i, double t, const Gathered& g, bool queued = false) {
     const Hot& hi = hot[i];
     double best_dt = kInf;
     int best_j = -1;
@@ -823,7 +825,10 @@ class System : public SystemBase {
     }
     crossing_time(i, e);
     ++cnt.full_scans;
-    queue.update(i, std::min(e.tcol, e.tcross));
+    if (queued)
+      queue.update(i, std::min(e.tcol, e.tcross));
+    else
+      queue.insert(i, std::min(e.tcol, e.tcross));
   }
   // Full prediction for i, synced at t.
   void predict_full(int i, double t) {
@@ -896,7 +901,7 @@ class System : public SystemBase {
     const int nx = queue.peek();
     if (nx >= 0) {
       const Event& en = ev[nx];
-      if (en.partner >= 0 && en.tcol <= en.tcross) __builtin_prefetch(&hot[en.partner]);
+      __builtin_prefetch(&hot[en.partner & ~(en.partner >> 31)]);  // no branch
       prefetch_heads(nx);
     }
     ++cnt.events;
@@ -945,7 +950,7 @@ class System : public SystemBase {
     }
     cell_remove(i, old_c);
     cell_insert(i, cell_of(i));
-    bool valid = e.partner < 0 || hot[e.partner].coll == e.pcoll;
+    const bool valid = (e.partner < 0) | (hot[e.partner & ~(e.partner >> 31)].coll == e.pcoll);
     if (!valid) {
       predict_full(i, t);
       return;
@@ -955,7 +960,7 @@ class System : public SystemBase {
     double sh[D][3];
     neighbour_tables(i, idx, sh);
     const int o = up ? 2 : 0;
-    double best_dt = e.partner >= 0 ? e.tcol - t : kInf;
+    double best_dt = e.tcol - t;  // +inf when there is no partner
     int best_j = -1;
     // Gather the slab's non-empty cells and prefetch their first particles, then scan.
     constexpr int NS = D == 3 ? 9 : 3;
@@ -963,10 +968,7 @@ class System : public SystemBase {
     double shift[NS][D];
     int m = 0;
     if constexpr (D == 3) {
-      int ax[2];
-      int n = 0;
-      for (int a = 0; a < 3; ++a)
-        if (a != k) ax[n++] = a;
+      const int ax[2] = {k == 0 ? 1 : 0, k == 2 ? 1 : 2};  // the other two axes
       for (int p = 0; p < 3; ++p) {
         for (int q = 0; q < 3; ++q) {
           const int c = idx[k][o] + idx[ax[1]][p] + idx[ax[0]][q];
@@ -975,7 +977,7 @@ class System : public SystemBase {
           shift[m][k] = sh[k][o];
           shift[m][ax[1]] = sh[ax[1]][p];
           shift[m][ax[0]] = sh[ax[0]][q];
-          __builtin_prefetch(&hot[hh < 0 ? i : hh]);
+          __builtin_prefetch(&hot[hh & ~(hh >> 31)]);
           m += hh >= 0;
         }
       }
@@ -987,7 +989,7 @@ class System : public SystemBase {
         first[m] = hh;
         shift[m][k] = sh[k][o];
         shift[m][a] = sh[a][q];
-        __builtin_prefetch(&hot[hh < 0 ? i : hh]);
+        __builtin_prefetch(&hot[hh & ~(hh >> 31)]);
         m += hh >= 0;
       }
     }
@@ -999,7 +1001,7 @@ class System : public SystemBase {
       e.pcoll = hot[best_j].coll;
     }
     crossing_time(i, e);
-    queue.update(i, std::min(e.tcol, e.tcross));
+    queue.insert(i, std::min(e.tcol, e.tcross));  // i was popped
   }
 
   void collide(int i, int j, double t) {
@@ -1080,7 +1082,7 @@ class System : public SystemBase {
     gather(i, gi);
     gather(j, gj);
     predict_gathered(i, t, gi);
-    predict_gathered(j, t, gj);
+    predict_gathered(j, t, gj, true);
     if (rescale_every > 0 && cnt.collisions - last_rescale_coll >= (uint64_t)rescale_every) {
       last_rescale_coll = cnt.collisions;
       double T0 = lambda * lambda * 2.0 * E_fluid / (D * (double)P.n_fluid);
