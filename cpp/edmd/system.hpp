@@ -699,15 +699,14 @@ class System : public SystemBase {
   // branch-free, the pairs that approach (b < 0), hit or overlap, and may beat the best time
   // known on entry (t >= c / (-2b)); pass 2 takes the cancellation-free root of the kept
   // pairs in list order (strict <: the first found wins ties). i itself (synced at t, so
-  // r = g = 0 and b = 0) is rejected by b < 0, and explicitly as well.
+  // r = g = 0) has b = 0 and is rejected. Everything of i lives in locals: nothing the
+  // loop stores can alias it, so it stays in registers.
   static constexpr int kKeep = 32;
   struct Kept {
     double b[kKeep], c[kKeep], d[kKeep];
     int32_t j[kKeep];
   };
-  static inline void roots(const Kept& K, int nk, double& best_dt, int& best_j) {
-    double bd = best_dt;
-    int bj = best_j;
+  static inline void roots(const Kept& K, int nk, double& bd, int& bj) {
     for (int u = 0; u < nk; ++u) {
       const double cq = K.c[u];
       // Overlapping (c <= 0, round-off) and approaching: now.
@@ -716,49 +715,80 @@ class System : public SystemBase {
       bd = lt ? tt : bd;
       bj = lt ? K.j[u] : bj;
     }
-    best_dt = bd;
-    best_j = bj;
   }
-  inline void scan_cells(int i, const Hot& hi, const int* first, const double (*shift)[D],
-                         int nl, double t, double& best_dt, int& best_j) const {
+  template <bool Multi, bool Shifted>
+  inline void scan_cells_t(const Hot& hi, const int* first, const double (*shift)[D], int nl,
+                           double t, double& best_dt, int& best_j) const {
     Kept K;
     int nk = 0;
+    double xi[D], vi[D];
+    for (int k = 0; k < D; ++k) {
+      xi[k] = hi.x[k];
+      vi[k] = hi.v[k];
+    }
     const double s00 = sig2[0][0];
     const int si = hi.coll & 1u;
     const double lim = -2.0 * best_dt;
+    double bd = best_dt;
+    int bj = best_j;
+    const Hot* const H = hot.data();
     for (int a = 0; a < nl; ++a) {
-      const double* s = shift[a];
+      double xs[D];  // i seen from this cell's periodic image
+      for (int k = 0; k < D; ++k) xs[k] = Shifted ? xi[k] - shift[a][k] : xi[k];
       for (int j = first[a]; j >= 0;) {
 #ifdef EDMD_PROFILE
         ++prof_cand;
 #endif
-        const Hot& hj = hot[j];
+        const Hot& hj = H[j];
         const double dtj = t - hj.t;
         double b = 0, rr = 0, gg = 0;
         for (int k = 0; k < D; ++k) {
-          const double r = hj.x[k] + hj.v[k] * dtj + s[k] - hi.x[k];
-          const double g = hj.v[k] - hi.v[k];
+          const double r = hj.x[k] + hj.v[k] * dtj - xs[k];
+          const double g = hj.v[k] - vi[k];
           b += r * g;
           rr += r * r;
           gg += g * g;
         }
-        const double s2 = multi ? sig2[si][hj.coll & 1u] : s00;
-        const double cq = rr - s2;
+        const double cq = rr - (Multi ? sig2[si][hj.coll & 1u] : s00);
         const double disc = b * b - gg * cq;
-        const bool ok = (b < 0.0) & (cq < lim * b) & ((disc > 0.0) | (cq <= 0.0)) & (j != i);
+        const bool ok = (b < 0.0) & (cq < lim * b) & ((disc > 0.0) | (cq <= 0.0));
         K.b[nk] = b;
         K.c[nk] = cq;
         K.d[nk] = disc;
         K.j[nk] = j;
         nk += ok;
         j = hj.next;
-        if (nk == kKeep) {
-          roots(K, nk, best_dt, best_j);
+        if (__builtin_expect(nk == kKeep, 0)) {
+          roots(K, nk, bd, bj);
           nk = 0;
         }
       }
     }
-    roots(K, nk, best_dt, best_j);
+    roots(K, nk, bd, bj);
+    best_dt = bd;
+    best_j = bj;
+  }
+  // shifted: some of the cells are periodic images (i is in an edge cell); otherwise the
+  // shifts are not even written.
+  inline void scan_cells(const Hot& hi, const int* first, const double (*shift)[D], int nl,
+                         bool shifted, double t, double& best_dt, int& best_j) const {
+    if (multi) {
+      if (shifted)
+        scan_cells_t<true, true>(hi, first, shift, nl, t, best_dt, best_j);
+      else
+        scan_cells_t<true, false>(hi, first, shift, nl, t, best_dt, best_j);
+    } else {
+      if (shifted)
+        scan_cells_t<false, true>(hi, first, shift, nl, t, best_dt, best_j);
+      else
+        scan_cells_t<false, false>(hi, first, shift, nl, t, best_dt, best_j);
+    }
+  }
+  // True when i's cell is not on the box surface: no neighbour cell is a periodic image.
+  inline bool interior(int i) const {
+    bool in = true;
+    for (int k = 0; k < D; ++k) in &= (unsigned)(ev[i].cc[k] - 1) < (unsigned)(nc - 2);
+    return in;
   }
 
   // Branch-free: the signs of the velocity components are random, so branches on them
@@ -785,8 +815,9 @@ class System : public SystemBase {
   static constexpr int kNC = D == 3 ? 27 : 9;
   struct Gathered {
     int first[kNC];
-    double shift[kNC][D];
+    double shift[kNC][D];  // written only when shifted
     int m;
+    bool shifted;
   };
   // Phase 1 of a full scan: gather the non-empty cells (branch-free) and prefetch their
   // first particle, so that the memory latencies overlap.
@@ -794,11 +825,20 @@ class System : public SystemBase {
     int idx[D][3];
     double sh[D][3];
     neighbour_tables(i, idx, sh);
+    g.shifted = !interior(i);
+    if (g.shifted)
+      gather_t<true>(i, idx, sh, g);
+    else
+      gather_t<false>(i, idx, sh, g);
+  }
+  template <bool Shifted>
+  inline void gather_t(int i, const int idx[D][3], const double sh[D][3], Gathered& g) const {
     int m = 0;
     for_each_neighbour_cell(idx, sh, [&](int c, const double* s) {
       const int h = head[c];
       g.first[m] = h;
-      for (int k = 0; k < D; ++k) g.shift[m][k] = s[k];
+      if constexpr (Shifted)
+        for (int k = 0; k < D; ++k) g.shift[m][k] = s[k];
       // Branch-free (an empty cell prefetches slot 0): a branch on h < 0 mispredicts
       // about every other cell.
       __builtin_prefetch(&hot[h & ~(h >> 31)]);
@@ -809,11 +849,12 @@ class System : public SystemBase {
   // Phase 2: earliest collision with the gathered particles, then schedule.
   // queued: i still holds a queue entry (a collision partner); otherwise it was popped or
   // the queue is new. Known at every call site, so the queue needs no "is it in?" branch.
-  inline void predict_gathered(int i, double t, const Gathered& g, bool queued = false) {
+  template <bool queued = false>
+  inline void predict_gathered(int i, double t, const Gathered& g) {
     const Hot& hi = hot[i];
     double best_dt = kInf;
     int best_j = -1;
-    scan_cells(i, hi, g.first, g.shift, g.m, t, best_dt, best_j);
+    scan_cells(hi, g.first, g.shift, g.m, g.shifted, t, best_dt, best_j);
     Event& e = ev[i];
     if (best_j >= 0) {
       e.tcol = t + best_dt;
@@ -825,7 +866,7 @@ class System : public SystemBase {
     }
     crossing_time(i, e);
     ++cnt.full_scans;
-    if (queued)
+    if constexpr (queued)
       queue.update(i, std::min(e.tcol, e.tcross));
     else
       queue.insert(i, std::min(e.tcol, e.tcross));
@@ -967,8 +1008,10 @@ class System : public SystemBase {
     int first[NS];
     double shift[NS][D];
     int m = 0;
+    const bool shifted = !interior(i);
     if constexpr (D == 3) {
-      const int ax[2] = {k == 0 ? 1 : 0, k == 2 ? 1 : 2};  // the other two axes
+      static constexpr int kOther[3][2] = {{1, 2}, {0, 2}, {0, 1}};
+      const int* ax = kOther[k];  // the other two axes
       for (int p = 0; p < 3; ++p) {
         for (int q = 0; q < 3; ++q) {
           const int c = idx[k][o] + idx[ax[1]][p] + idx[ax[0]][q];
@@ -993,7 +1036,7 @@ class System : public SystemBase {
         m += hh >= 0;
       }
     }
-    scan_cells(i, h, first, shift, m, t, best_dt, best_j);
+    scan_cells(h, first, shift, m, shifted, t, best_dt, best_j);
     ++cnt.slab_scans;
     if (best_j >= 0) {
       e.tcol = t + best_dt;
@@ -1009,14 +1052,14 @@ class System : public SystemBase {
     sync(j, t);
     Hot& a = hot[i];
     Hot& b = hot[j];
-    // r = x_j - x_i and g = v_j - v_i with exactly the arithmetic of scan_cells (shift
-    // added to x_j first), so "approaching" (r.g < 0) is decided identically here and in
-    // the prediction: a popped overlapping pair can never loop at one instant.
+    // r = x_j - (x_i - shift) and g = v_j - v_i with exactly the arithmetic of scan_cells,
+    // so "approaching" (r.g < 0) is decided identically here and in the prediction: a
+    // popped overlapping pair can never loop at one instant.
     double r[D], g[D], r2 = 0, bb = 0;
     for (int k = 0; k < D; ++k) {
       const double d0 = b.x[k] - a.x[k];
       const double sk = d0 > 0.5 * L ? -L : (d0 < -0.5 * L ? L : 0.0);
-      r[k] = b.x[k] + sk - a.x[k];
+      r[k] = b.x[k] - (a.x[k] - sk);
       g[k] = b.v[k] - a.v[k];
       bb += r[k] * g[k];
     }
@@ -1082,7 +1125,7 @@ class System : public SystemBase {
     gather(i, gi);
     gather(j, gj);
     predict_gathered(i, t, gi);
-    predict_gathered(j, t, gj, true);
+    predict_gathered<true>(j, t, gj);
     if (rescale_every > 0 && cnt.collisions - last_rescale_coll >= (uint64_t)rescale_every) {
       last_rescale_coll = cnt.collisions;
       double T0 = lambda * lambda * 2.0 * E_fluid / (D * (double)P.n_fluid);
