@@ -164,6 +164,26 @@ class System : public SystemBase {
         bstride *= nb;
         lstride *= B;
       }
+      // Per axis and cell coordinate c: the cell index parts of c - 1, c, c + 1 (wrapped)
+      // and, shared by all axes, their periodic shifts. A table lookup instead of branches.
+      nbr_sh.resize(3 * (size_t)nc);
+      for (int k = 0; k < D; ++k) {
+        nbr_idx[k].resize(3 * (size_t)nc);
+        for (int c = 0; c < nc; ++c)
+          for (int o = 0; o < 3; ++o) {
+            int n = c + o - 1;
+            double sh = 0;
+            if (n < 0) {
+              n += nc;
+              sh = -L;
+            } else if (n >= nc) {
+              n -= nc;
+              sh = L;
+            }
+            nbr_idx[k][3 * c + o] = cpart[k][n];
+            nbr_sh[3 * c + o] = sh;
+          }
+      }
     }
     hot.resize(n);
     ident.resize(n);
@@ -563,6 +583,8 @@ class System : public SystemBase {
   double L, w;
   int nc, ncell;
   std::vector<int32_t> cpart[D];
+  std::vector<int32_t> nbr_idx[D];
+  std::vector<double> nbr_sh;
   std::vector<double> bnd;
   bool multi;
   double sig[2][2], sig2[2][2], mass[2];
@@ -650,19 +672,10 @@ class System : public SystemBase {
   // Neighbour cell tables of particle i: index and periodic shift per axis and offset.
   inline void neighbour_tables(int i, int idx[D][3], double sh[D][3]) const {
     for (int k = 0; k < D; ++k) {
-      int c = ev[i].cc[k];
+      const int c3 = 3 * ev[i].cc[k];
       for (int o = 0; o < 3; ++o) {
-        int n = c + o - 1;
-        double s = 0;
-        if (n < 0) {
-          n += nc;
-          s = -L;
-        } else if (n >= nc) {
-          n -= nc;
-          s = L;
-        }
-        idx[k][o] = cpart[k][n];
-        sh[k][o] = s;
+        idx[k][o] = nbr_idx[k][c3 + o];
+        sh[k][o] = nbr_sh[c3 + o];
       }
     }
   }
@@ -732,36 +745,44 @@ class System : public SystemBase {
     double bd = best_dt;
     int bj = best_j;
     const Hot* const H = hot.data();
-    for (int a = 0; a < nl; ++a) {
+    // One flat loop over all candidates (cell after cell, each list in order) whose only
+    // branch is the loop exit: per-cell loops would mispredict at every short list's end.
+    int a = 0;
+    int j = first[0];  // non-empty cells only, then first[nl] == -1
+    while (j >= 0) {
+#ifdef EDMD_PROFILE
+      ++prof_cand;
+#endif
+      const Hot& hj = H[j];
       double xs[D];  // i seen from this cell's periodic image
       for (int k = 0; k < D; ++k) xs[k] = Shifted ? xi[k] - shift[a][k] : xi[k];
-      for (int j = first[a]; j >= 0;) {
-#ifdef EDMD_PROFILE
-        ++prof_cand;
-#endif
-        const Hot& hj = H[j];
-        const double dtj = t - hj.t;
-        double b = 0, rr = 0, gg = 0;
-        for (int k = 0; k < D; ++k) {
-          const double r = hj.x[k] + hj.v[k] * dtj - xs[k];
-          const double g = hj.v[k] - vi[k];
-          b += r * g;
-          rr += r * r;
-          gg += g * g;
-        }
-        const double cq = rr - (Multi ? sig2[si][hj.coll & 1u] : s00);
-        const double disc = b * b - gg * cq;
-        const bool ok = (b < 0.0) & (cq < lim * b) & ((disc > 0.0) | (cq <= 0.0));
-        K.b[nk] = b;
-        K.c[nk] = cq;
-        K.d[nk] = disc;
-        K.j[nk] = j;
-        nk += ok;
-        j = hj.next;
-        if (__builtin_expect(nk == kKeep, 0)) {
-          roots(K, nk, bd, bj);
-          nk = 0;
-        }
+      const double dtj = t - hj.t;
+      double b = 0, rr = 0, gg = 0;
+      for (int k = 0; k < D; ++k) {
+        const double r = hj.x[k] + hj.v[k] * dtj - xs[k];
+        const double g = hj.v[k] - vi[k];
+        b += r * g;
+        rr += r * r;
+        gg += g * g;
+      }
+      const double cq = rr - (Multi ? sig2[si][hj.coll & 1u] : s00);
+      const double disc = b * b - gg * cq;
+      // Approaching, hitting (or overlapping) and possibly before the best time so far
+      // (t >= c / (-2b)). i itself has r = g = 0, so b = 0 rejects it.
+      const bool ok = (b < 0.0) & (cq < lim * b) & ((disc > 0.0) | (cq <= 0.0));
+      K.b[nk] = b;
+      K.c[nk] = cq;
+      K.d[nk] = disc;
+      K.j[nk] = j;
+      nk += ok;
+      // Next candidate: the list's next, or the first of the next cell (-1 after the last).
+      const int nx = hj.next;
+      const int end = nx < 0;
+      a += end;
+      j = end ? first[a] : nx;  // first[nl] == -1
+      if (__builtin_expect(nk == kKeep, 0)) {
+        roots(K, nk, bd, bj);
+        nk = 0;
       }
     }
     roots(K, nk, bd, bj);
@@ -814,7 +835,7 @@ class System : public SystemBase {
   // Non-empty neighbour cells of a particle: first particle of each list and its shift.
   static constexpr int kNC = D == 3 ? 27 : 9;
   struct Gathered {
-    int first[kNC];
+    int first[kNC + 1];     // non-empty cells, then -1
     double shift[kNC][D];  // written only when shifted
     int m;
     bool shifted;
@@ -844,6 +865,7 @@ class System : public SystemBase {
       __builtin_prefetch(&hot[h & ~(h >> 31)]);
       m += h >= 0;
     });
+    g.first[m] = -1;  // end marker for the scan
     g.m = m;
   }
   // Phase 2: earliest collision with the gathered particles, then schedule.
@@ -971,23 +993,16 @@ class System : public SystemBase {
     Hot& h = hot[i];
     const int old_c = cell_of(i);
     int& ck = ev[i].cc[k];
-    // Snap onto the boundary just crossed (the same numbers crossing_time used).
-    if (up) {
-      ++ck;
-      if (ck == nc) {
-        ck = 0;
-        ++ev[i].img[k];
-      }
-      h.x[k] = ck * w;
-    } else {
-      if (ck == 0) {
-        ck = nc - 1;
-        --ev[i].img[k];
-        h.x[k] = L;
-      } else {
-        --ck;
-        h.x[k] = (ck + 1) * w;
-      }
+    // Snap onto the boundary just crossed (the same numbers crossing_time used), without
+    // branches on the direction: up into cell c + 1 (wall bnd[c + 1]), down into c - 1
+    // (wall bnd[c]), wrapping periodically.
+    {
+      int nck = ck + (up ? 1 : -1);
+      const int wrap_up = nck == nc, wrap_dn = nck < 0;
+      nck += nc * (wrap_dn - wrap_up);
+      ev[i].img[k] += wrap_up - wrap_dn;
+      ck = nck;
+      h.x[k] = bnd[nck + (up ? 0 : 1)];
     }
     cell_remove(i, old_c);
     cell_insert(i, cell_of(i));
@@ -1005,10 +1020,9 @@ class System : public SystemBase {
     int best_j = -1;
     // Gather the slab's non-empty cells and prefetch their first particles, then scan.
     constexpr int NS = D == 3 ? 9 : 3;
-    int first[NS];
+    int first[NS + 1];
     double shift[NS][D];
     int m = 0;
-    const bool shifted = !interior(i);
     if constexpr (D == 3) {
       static constexpr int kOther[3][2] = {{1, 2}, {0, 2}, {0, 1}};
       const int* ax = kOther[k];  // the other two axes
@@ -1036,7 +1050,8 @@ class System : public SystemBase {
         m += hh >= 0;
       }
     }
-    scan_cells(h, first, shift, m, shifted, t, best_dt, best_j);
+    first[m] = -1;  // end marker for the scan
+    scan_cells(h, first, shift, m, true, t, best_dt, best_j);
     ++cnt.slab_scans;
     if (best_j >= 0) {
       e.tcol = t + best_dt;
@@ -1079,9 +1094,12 @@ class System : public SystemBase {
     const double mi = mass[si], mj = mass[sj];
     double al = P.alpha[si][sj];
     if (force_elastic) al = 1.0;
-    if (al < 1.0 && P.tc > 0 && (t - ev[i].tlc < P.tc * lambda || t - ev[j].tlc < P.tc * lambda)) {
-      al = 1.0;
-      ++cnt.tc_elastic;
+    {  // TC model, branch-free (it fires rarely, but the partner test is unpredictable)
+      const double tcl = P.tc * lambda;
+      const bool tc_el = (al < 1.0) & (P.tc > 0) &
+                         ((t - ev[i].tlc < tcl) | (t - ev[j].tlc < tcl));
+      al = tc_el ? 1.0 : al;
+      cnt.tc_elastic += tc_el;
     }
     const double mu = mi * mj / (mi + mj);
     const double J = (1.0 + al) * mu * gn;  // momentum transfer (negative)
