@@ -10,23 +10,35 @@ Examples::
     python analysis/bench_edmd.py                      # quick grid (a few minutes)
     python analysis/bench_edmd.py --full               # N up to 1e6
     python analysis/bench_edmd.py --dim 3 --n 10000 --phi 0.3 --alpha 0.9 --json
+    python analysis/bench_edmd.py --dim 3 --n 10000 --smallenburg /path/to/EDMD/Cell
 """
 
 from __future__ import annotations
 
-import argparse
-import itertools
-import json
-import math
-import sys
-import time
+import os
 
-import numpy as np
+# process_time counts every thread of the process: keep BLAS worker threads from spinning.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-from granlmp.edmd import _core
-from granlmp.edmd.initial import initial_configuration
-from granlmp.theory import chi as contact_chi
-from granlmp.theory import enskog_frequency
+import argparse  # noqa: E402
+import itertools  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import pathlib  # noqa: E402
+import re  # noqa: E402
+import resource  # noqa: E402
+import shutil  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from granlmp.edmd import _core  # noqa: E402
+from granlmp.edmd.initial import initial_configuration  # noqa: E402
+from granlmp.theory import chi as contact_chi  # noqa: E402
+from granlmp.theory import enskog_frequency  # noqa: E402
 
 
 def make_system(dim: int, n: int, phi: float, alpha: float, seed: int = 1,
@@ -76,6 +88,62 @@ def bench_one(dim: int, n: int, phi: float, alpha: float, collisions: int | None
     }
 
 
+def bench_smallenburg(src: pathlib.Path, n: int, phi: float, collisions: int) -> dict:
+    """The same 3D scene with F. Smallenburg's elastic cell-list EDMD (arXiv 2201.01100,
+    github.com/FSmallenburg/EDMD, directory Cell), compiled here with its own Makefile flags.
+
+    Its N and packing fraction are compile-time constants and it starts from an FCC
+    crystal, so N is the nearest 4 k^3. It runs twice (to t and 4t); the rate is the
+    difference of collisions over the difference of CPU time, which removes set-up and
+    melting."""
+    needed = ("mdCell.c", "mdCell.h", "mt19937ar.c")
+    missing = [f for f in needed if not (src / f).is_file()]
+    if missing:
+        raise SystemExit(f"--smallenburg: {src} lacks {', '.join(missing)} (give its Cell/ folder)")
+    k = max(2, round((n / 4) ** (1 / 3)))
+    n_fcc = 4 * k**3
+    # Elastic collisions per unit time at T = 1 (Enskog), to size the two runs.
+    rate = 0.5 * n_fcc * enskog_frequency(3, phi)
+    t_long = max(4.0, collisions / rate * 4 / 3)
+    runs = []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmpd = pathlib.Path(tmp)
+        for f in needed:
+            shutil.copy(src / f, tmpd / f)
+        code = (tmpd / "mdCell.c").read_text()
+        for pattern, value in ((r"double maxtime = [^;]*;", "double maxtime = MAXTIME;"),
+                               (r"int initialconfig = [^;]*;", "int initialconfig = 1;"),
+                               (r"double packfrac = [^;]*;", f"double packfrac = {phi!r};"),
+                               (r"int N = [^;]*;", f"int N = {n_fcc};"),
+                               (r"int makesnapshots = [^;]*;", "int makesnapshots = 0;")):
+            code, count = re.subn(pattern, value, code, count=1)
+            if count != 1:
+                raise SystemExit(f"--smallenburg: cannot set '{value}' in mdCell.c")
+        code = code.replace('printf("Total time simulated  : %lf\\n", simtime);',
+                            'printf("Total time simulated  : %lf\\n", simtime);'
+                            ' printf("Collisions total: %u\\n", colcounter);')
+        (tmpd / "mdCell.c").write_text(code)
+        for t_max in (t_long / 4, t_long):
+            exe = tmpd / "md"
+            subprocess.run(["gcc", "-Wall", "-Ofast", "-funroll-loops", "-march=native",
+                            f"-DMAXTIME={t_max!r}", "mdCell.c", "-o", str(exe), "-lm"],
+                           cwd=tmpd, check=True, capture_output=True)
+            r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            out = subprocess.run([str(exe)], cwd=tmpd, check=True, capture_output=True,
+                                 text=True).stdout
+            r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+            m = re.search(r"Collisions total: (\d+)", out)
+            if m is None:
+                raise SystemExit("--smallenburg: no collision count in its output")
+            cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
+            runs.append((int(m.group(1)), cpu))
+    dcoll = runs[1][0] - runs[0][0]
+    dcpu = runs[1][1] - runs[0][1]
+    return {"code": "smallenburg-cell", "dim": 3, "n": n_fcc, "phi": phi, "alpha": 1.0,
+            "collisions": dcoll, "cpu_s": dcpu,
+            "collisions_per_cpu_s": dcoll / dcpu if dcpu > 0 else float("nan")}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--dim", type=int, choices=(2, 3), action="append")
@@ -87,6 +155,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--cell-factor", type=float, default=1.0)
     ap.add_argument("--full", action="store_true", help="N in {1e3, 1e4, 1e5, 1e6}")
     ap.add_argument("--json", action="store_true", help="one JSON object per scene")
+    ap.add_argument("--smallenburg", type=pathlib.Path, metavar="DIR",
+                    help="Cell/ folder of F. Smallenburg's EDMD (fetched and kept outside this "
+                         "repository): run the same 3D scenes with it (elastic) and print "
+                         "the speed ratio")
     args = ap.parse_args(argv)
     dims = args.dim or [3, 2]
     ns = args.n or ([1000, 10_000, 100_000, 1_000_000] if args.full else [1000, 10_000, 100_000])
@@ -110,12 +182,21 @@ def main(argv: list[str] | None = None) -> int:
         if dim == 3 and phi > 0.494:
             continue
         r = bench_one(dim, n, phi, alpha, args.collisions, args.cell_factor)
+        if args.smallenburg is not None and dim == 3:
+            ref = bench_smallenburg(args.smallenburg, n, phi, r["collisions"])
+            r["smallenburg"] = ref
+            r["ratio_to_smallenburg"] = r["collisions_per_cpu_s"] / ref["collisions_per_cpu_s"]
         if args.json:
             print(json.dumps(r), flush=True)
         else:
-            print(f"{dim:>2} {n:>8} {phi:>5.2f} {alpha:>5.2f} {r['collisions_per_cpu_s']:>11.3e} "
-                  f"{r['events_per_collision']:>7.2f} {r['bytes_per_particle']:>7.1f}",
-                  flush=True)
+            line = (f"{dim:>2} {n:>8} {phi:>5.2f} {alpha:>5.2f} {r['collisions_per_cpu_s']:>11.3e} "
+                    f"{r['events_per_collision']:>7.2f} {r['bytes_per_particle']:>7.1f}")
+            if "smallenburg" in r:
+                ref = r["smallenburg"]
+                line += (f"   Smallenburg (elastic, N={ref['n']}): "
+                         f"{ref['collisions_per_cpu_s']:.3e}, "
+                         f"ratio {r['ratio_to_smallenburg']:.2f}")
+            print(line, flush=True)
     return 0
 
 
