@@ -73,13 +73,8 @@ struct Params {
   double collapse_ratio = 1000.0;  // collisions per particle per unit s that means collapse
 };
 
-class SystemBase {
- public:
-  virtual ~SystemBase() = default;
-};
-
 template <int D>
-class System : public SystemBase {
+class System {
  public:
   struct alignas(D == 3 ? 64 : 16) Hot {  // 3D: exactly one cache line; 2D: 48 bytes
     double x[D];
@@ -129,15 +124,14 @@ class System : public SystemBase {
         throw std::invalid_argument("species must be 0 for the first n_fluid particles, 1 after");
       if (species[i]) multi = true;
     }
-    double dmax = 0;
-    for (int a = 0; a < 2; ++a)
+    for (int a = 0; a < 2; ++a) {
+      mass[a] = p.mass[a];
       for (int b = 0; b < 2; ++b) {
         sig[a][b] = 0.5 * (p.diam[a] + p.diam[b]);
         sig2[a][b] = sig[a][b] * sig[a][b];
-        mass[a] = p.mass[a];
       }
-    dmax = sig[0][0];
-    if (multi) dmax = std::max({sig[0][0], sig[0][1], sig[1][1]});
+    }
+    const double dmax = multi ? std::max({sig[0][0], sig[0][1], sig[1][1]}) : sig[0][0];
     nc = (int)std::floor(L / (dmax * p.cell_factor));
     if (nc < 3)
       throw std::invalid_argument("box too small: need at least 3 cells of the largest contact "
@@ -209,15 +203,13 @@ class System : public SystemBase {
       h.t = 0;
       h.coll = (uint32_t)species[i];
       h.next = -1;
-      int c = 0;
       for (int k = 0; k < D; ++k) {
         int ck = (int)std::floor(h.x[k] / w);
         if (ck >= nc) ck = nc - 1;
         if (ck < 0) ck = 0;
         ev[i].cc[k] = ck;
-        c += cpart[k][ck];
       }
-      cell_insert(i, c);
+      cell_insert(i, cell_of(i));
     }
     double mg = min_gap_ratio();
     if (mg < 1.0 - 1e-12)
@@ -449,7 +441,7 @@ class System : public SystemBase {
     // Pair event times are Galilean invariant; cell crossings are recomputed.
     for (int i = 0; i < N; ++i) {
       for (int k = 0; k < D; ++k) hot[i].v[k] -= P[k];
-      crossing_time(i, ev[i]);
+      crossing_time(i);
     }
     s_acc = s_now();
     t_rate = 0;
@@ -568,13 +560,13 @@ class System : public SystemBase {
     get(&cnt, sizeof(cnt));
     if (off != in.size()) throw std::invalid_argument("checkpoint state has trailing bytes");
     // The queue is rebuilt from the saved keys; its pop order depends only on them.
-    build_queue_from_events();
+    build_queue(false);
   }
 
   size_t bytes() const {
     return hot.capacity() * sizeof(Hot) + ev.capacity() * sizeof(Event) +
            head.capacity() * 4 +
-           ident.capacity() * 4 + where.capacity() * 4 + scratch_bytes + queue.bytes();
+           ident.capacity() * 4 + where.capacity() * 4 + queue.bytes();
   }
 
   // ------------------------------------------------------------------ public state
@@ -601,13 +593,9 @@ class System : public SystemBase {
   uint64_t last_rescale_coll = 0, last_renorm_coll = 0;
   uint64_t wd_coll = 0, wd_events = 0;
   double wd_s = 0;
-#ifdef EDMD_PROFILE
-  mutable uint64_t prof_cand = 0, prof_pass = 0, prof_root = 0;
-#endif
   double bucket_events = 8.0;  // mean events per calendar bucket
   int renorm_every = 4;         // renormalise (and re-sort) every this many N collisions
   int sort_every = 1;       // sort storage every this many renormalisations (0: never)
-  size_t scratch_bytes = 0;
 
  private:
   hvector<Hot> hot;
@@ -750,9 +738,6 @@ class System : public SystemBase {
     int a = 0;
     int j = first[0];  // non-empty cells only, then first[nl] == -1
     while (j >= 0) {
-#ifdef EDMD_PROFILE
-      ++prof_cand;
-#endif
       const Hot& hj = H[j];
       double xs[D];  // i seen from this cell's periodic image
       for (int k = 0; k < D; ++k) xs[k] = Shifted ? xi[k] - shift[a][k] : xi[k];
@@ -814,7 +799,7 @@ class System : public SystemBase {
 
   // Branch-free: the signs of the velocity components are random, so branches on them
   // mispredict about half the time. Ties go to the lowest axis.
-  inline void crossing_time(int i, Event& e) const {
+  inline void crossing_time(int i) {
     const Hot& h = hot[i];
     double best = kInf;
     int dir = -1;
@@ -828,8 +813,8 @@ class System : public SystemBase {
       best = std::min(tk, best);
       dir += (2 * k + up - dir) * lt;  // select without a branch
     }
-    e.tcross = h.t + best;
-    e.cdir = dir;
+    ev[i].tcross = h.t + best;
+    ev[i].cdir = dir;
   }
 
   // Non-empty neighbour cells of a particle: first particle of each list and its shift.
@@ -852,18 +837,24 @@ class System : public SystemBase {
     else
       gather_t<false>(i, idx, sh, g);
   }
+  // Append cell c (periodic shift s) to a gather list when it is not empty, and prefetch
+  // its first particle. Branch-free (an empty cell prefetches slot 0 and is overwritten by
+  // the next): a branch on head < 0 mispredicts about every other cell.
+  template <bool Shifted>
+  inline void gather_cell(int c, const double* s, int* first, double (*shift)[D],
+                          int& m) const {
+    const int h = head[c];
+    first[m] = h;
+    if constexpr (Shifted)
+      for (int k = 0; k < D; ++k) shift[m][k] = s[k];
+    __builtin_prefetch(&hot[h & ~(h >> 31)]);
+    m += h >= 0;
+  }
   template <bool Shifted>
   inline void gather_t(int i, const int idx[D][3], const double sh[D][3], Gathered& g) const {
     int m = 0;
     for_each_neighbour_cell(idx, sh, [&](int c, const double* s) {
-      const int h = head[c];
-      g.first[m] = h;
-      if constexpr (Shifted)
-        for (int k = 0; k < D; ++k) g.shift[m][k] = s[k];
-      // Branch-free (an empty cell prefetches slot 0): a branch on h < 0 mispredicts
-      // about every other cell.
-      __builtin_prefetch(&hot[h & ~(h >> 31)]);
-      m += h >= 0;
+      gather_cell<Shifted>(c, s, g.first, g.shift, m);
     });
     g.first[m] = -1;  // end marker for the scan
     g.m = m;
@@ -886,7 +877,7 @@ class System : public SystemBase {
       e.tcol = kInf;
       e.partner = -1;
     }
-    crossing_time(i, e);
+    crossing_time(i);
     ++cnt.full_scans;
     if constexpr (queued)
       queue.update(i, std::min(e.tcol, e.tcross));
@@ -924,33 +915,24 @@ class System : public SystemBase {
       for (int i = 0; i < N; ++i) queue.insert(i, std::min(ev[i].tcol, ev[i].tcross));
     }
   }
-  void build_queue_from_events() { build_queue(false); }
 
   // ------------------------------------------------------------------ events
   // Rows of the 3^D neighbour cells (one prefetch per row of three cells).
   inline void prefetch_heads(int i) const {
-    int idx[D];
-    for (int k = 0; k < D; ++k) idx[k] = ev[i].cc[k];
-    const int xl = cpart[0][idx[0] > 0 ? idx[0] - 1 : nc - 1];
-    const int xr = cpart[0][idx[0] + 1 < nc ? idx[0] + 1 : 0];
+    const int* nx = &nbr_idx[0][3 * ev[i].cc[0]];
+    const int* ny = &nbr_idx[1][3 * ev[i].cc[1]];
     if constexpr (D == 3) {
-      for (int oz = -1; oz <= 1; ++oz) {
-        int z = idx[2] + oz;
-        z = z < 0 ? z + nc : (z >= nc ? z - nc : z);
-        for (int oy = -1; oy <= 1; ++oy) {
-          int y = idx[1] + oy;
-          y = y < 0 ? y + nc : (y >= nc ? y - nc : y);
-          const int b = cpart[1][y] + cpart[2][z];
-          __builtin_prefetch(&head[b + xl]);
-          __builtin_prefetch(&head[b + xr]);
+      const int* nz = &nbr_idx[2][3 * ev[i].cc[2]];
+      for (int oz = 0; oz < 3; ++oz)
+        for (int oy = 0; oy < 3; ++oy) {
+          const int b = ny[oy] + nz[oz];
+          __builtin_prefetch(&head[b + nx[0]]);
+          __builtin_prefetch(&head[b + nx[2]]);
         }
-      }
     } else {
-      for (int oy = -1; oy <= 1; ++oy) {
-        int y = idx[1] + oy;
-        y = y < 0 ? y + nc : (y >= nc ? y - nc : y);
-        __builtin_prefetch(&head[cpart[1][y] + xl]);
-        __builtin_prefetch(&head[cpart[1][y] + xr]);
+      for (int oy = 0; oy < 3; ++oy) {
+        __builtin_prefetch(&head[ny[oy] + nx[0]]);
+        __builtin_prefetch(&head[ny[oy] + nx[2]]);
       }
     }
   }
@@ -1019,6 +1001,8 @@ class System : public SystemBase {
     double best_dt = e.tcol - t;  // +inf when there is no partner
     int best_j = -1;
     // Gather the slab's non-empty cells and prefetch their first particles, then scan.
+    // (gather_cell's steps, written out: through the helper with a shift temporary this
+    // path measured 6% slower at packing 0.1.)
     constexpr int NS = D == 3 ? 9 : 3;
     int first[NS + 1];
     double shift[NS][D];
@@ -1058,7 +1042,7 @@ class System : public SystemBase {
       e.partner = best_j;
       e.pcoll = hot[best_j].coll;
     }
-    crossing_time(i, e);
+    crossing_time(i);
     queue.insert(i, std::min(e.tcol, e.tcross));  // i was popped
   }
 
