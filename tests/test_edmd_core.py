@@ -227,3 +227,25 @@ def test_dense_and_mixed_initial_states_never_overlap(dim, phi, n, imp):
     assert min_ratio() > 1.0 - 1e-10
     assert np.abs((s.velocities() * np.where(np.arange(sc.n_total) < sc.n_particles, 1.0,
                                              sc.mass_ratio)[:, None]).sum(0)).max() < 1e-10
+
+
+def test_initial_configuration_too_crowded_is_a_clear_error():
+    # 100 impurities of size 1.5 among 1000 spheres at packing 0.45 cannot be placed on any
+    # lattice: a ValueError naming the way out (it used to be an UnboundLocalError).
+    box = (1000 * math.pi / 6 / 0.45) ** (1 / 3)
+    with pytest.raises(ValueError, match="lower the packing fraction or the impurity size"):
+        initial_configuration(3, 900, 100, box, 1.5, 1.0, np.random.default_rng(0))
+
+
+def test_initial_configuration_places_impurities_without_overlap():
+    rng = np.random.default_rng(3)
+    box = 14.0
+    pos, vel = initial_configuration(3, 400, 20, box, 2.0, 5.0, rng)
+    assert pos.shape == (420, 3) and vel.shape == (420, 3)
+    d = pos[:, None, :] - pos[None, :, :]
+    r = np.linalg.norm(d - box * np.round(d / box), axis=2)
+    sig = np.full((420, 420), 1.0)
+    sig[400:, :] = sig[:, 400:] = 1.5
+    sig[400:, 400:] = 2.0
+    np.fill_diagonal(r, np.inf)
+    assert (r >= sig * (1 - 1e-9)).all()

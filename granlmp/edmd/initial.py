@@ -79,58 +79,58 @@ def _min_image(d: np.ndarray, box: float) -> np.ndarray:
     return d - box * np.round(d / box)
 
 
+def _place_on_lattice(sites: np.ndarray, nn: float, n_fluid: int, n_imp: int, box: float,
+                      size_ratio: float, rng: np.random.Generator) -> np.ndarray | None:
+    """Impurities on random sites (no impurity-impurity overlap; fluid sites within the
+    fluid-impurity contact distance removed), then fluid particles on n_fluid of the free
+    sites. None when the lattice has too few usable sites."""
+    dim = sites.shape[1]
+    sig_fi = 0.5 * (1.0 + size_ratio)
+    free = np.ones(len(sites), dtype=bool)
+    imp_pos: list[np.ndarray] = []
+    order = iter(rng.permutation(len(sites)))
+    for _ in range(n_imp):
+        for s in order:
+            p = sites[s]
+            if not free[s]:
+                continue
+            if imp_pos:
+                dd = np.linalg.norm(_min_image(np.array(imp_pos) - p, box), axis=1)
+                if dd.min() < size_ratio * (1 + 1e-9):
+                    continue
+            if sig_fi > nn:
+                dd = np.linalg.norm(_min_image(sites - p, box), axis=1)
+                free[dd < sig_fi * (1 + 1e-9)] = False
+            free[s] = False
+            imp_pos.append(p)
+            break
+        else:
+            return None  # sites exhausted before every impurity found a place
+    idx = np.flatnonzero(free)
+    if len(idx) < n_fluid:
+        return None
+    chosen = rng.choice(idx, size=n_fluid, replace=False)
+    return np.concatenate([sites[np.sort(chosen)], np.array(imp_pos).reshape(-1, dim)])
+
+
 def initial_configuration(
     dim: int, n_fluid: int, n_imp: int, box: float, size_ratio: float, mass_ratio: float,
     rng: np.random.Generator,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Positions (n, dim) without overlaps and Maxwellian velocities at T = 1 (Eq. 2.17)
     with zero total momentum; impurities are the last ``n_imp`` rows."""
-    sig_fi = 0.5 * (1.0 + size_ratio)
-    n_sites_guess = n_fluid + n_imp
+    pos = None
     for extra in range(0, 40):
-        n_sites = int(math.ceil(n_sites_guess * (1.0 + 0.05 * extra))) + extra
+        # Ever more lattice sites (denser lattices) until the impurities fit.
+        n_sites = int(math.ceil((n_fluid + n_imp) * (1.0 + 0.05 * extra))) + extra
         name, counts, nn = best_lattice(dim, n_sites, box)
         if nn < 1.0 * (1 + 1e-9):
+            break  # nearest neighbours would overlap: no denser lattice can work
+        pos = _place_on_lattice(lattice_sites(dim, name, counts, box), nn, n_fluid, n_imp,
+                                box, size_ratio, rng)
+        if pos is not None:
             break
-        sites = lattice_sites(dim, name, counts, box)
-        free = np.ones(len(sites), dtype=bool)
-        imp_pos = []
-        ok = True
-        order = rng.permutation(len(sites))
-        cursor = 0
-        for _ in range(n_imp):
-            placed = False
-            while cursor < len(order):
-                s = order[cursor]
-                cursor += 1
-                if not free[s]:
-                    continue
-                p = sites[s]
-                if imp_pos:
-                    dd = np.linalg.norm(_min_image(np.array(imp_pos) - p, box), axis=1)
-                    if dd.min() < size_ratio * (1 + 1e-9):
-                        continue
-                if sig_fi > nn:
-                    dd = np.linalg.norm(_min_image(sites - p, box), axis=1)
-                    free[dd < sig_fi * (1 + 1e-9)] = False
-                free[s] = False
-                imp_pos.append(p)
-                placed = True
-                break
-            if not placed:
-                ok = False
-                break
-        if not ok:
-            continue
-        idx = np.flatnonzero(free)
-        if len(idx) < n_fluid:
-            continue
-        chosen = rng.choice(idx, size=n_fluid, replace=False)
-        pos = np.concatenate([sites[np.sort(chosen)], np.array(imp_pos).reshape(-1, dim)])
-        break
-    else:  # pragma: no cover - loop exhausted
-        pos = None
-    if pos is None or len(pos) != n_fluid + n_imp:
+    if pos is None:
         raise ValueError(
             "cannot build an overlap-free initial lattice for this scene "
             f"(dim={dim}, n={n_fluid}+{n_imp}, box={box:.4g}, size_ratio={size_ratio:g}); "
