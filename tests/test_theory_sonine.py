@@ -7,6 +7,7 @@ import pytest
 
 from granlmp.theory import (
     D_enskog,
+    D_fe,
     D_sonine,
     D_sonine2,
     D_sonine_table,
@@ -123,7 +124,6 @@ def test_invalid_order() -> None:
 
 # ------------------------------------------------------ finite-element cross-check
 def test_fe_matches_converged_sonine() -> None:
-    from granlmp.theory import D_fe
 
     for args in [(3, 0.2, 1.0), (2, 0.2, 1.0), (3, 0.1, 0.8), (3, 0.1, 0.8, 0.8, 3.0, 1.0)]:
         tab = D_sonine_table(*args, max_order=12)
@@ -137,7 +137,6 @@ def test_fe_matches_converged_sonine() -> None:
 def test_sonine_is_asymptotic_for_strong_dissipation() -> None:
     """alpha = 0.5: partial sums oscillate about the exact (FE) solution, and D_enskog
     falls back to it; for zeta*/nu* >> 1 the first Sonine value is off by a factor ~2."""
-    from granlmp.theory import D_fe
 
     exact = D_fe(3, 0.1, 0.5)
     tab = D_sonine_table(3, 0.1, 0.5, max_order=10)
@@ -165,3 +164,21 @@ def test_exponential_tail_of_exact_solution() -> None:
     i, j = np.searchsorted(c, [8.0, 10.0])
     slope = math.log(F[j] / F[i]) / (c[j] - c[i])
     assert slope == pytest.approx(-2 * math.pi * nu0 / z, rel=0.03)
+
+
+@pytest.mark.parametrize("dim,exact_over_first", [(3, 32 / (9 * np.pi)), (2, 3 * np.pi / 8)])
+def test_fe_light_impurity_is_the_lorentz_gas(dim, exact_over_first):
+    # m0/m -> 0, elastic: a Lorentz gas, D = <v l(v)>/d exactly. With a velocity-independent
+    # mean free path (hard spheres; disks: transport cross-section 8a/3) the first
+    # Chapman-Enskog approximation is <u^2>^2/<u^3> against the exact <u>: 32/(9 pi) in 3D,
+    # 3 pi/8 in 2D (Chapman & Cowling). The finite-element solution must reach it.
+    ratio = D_fe(dim, 0.1, 1.0, 1.0, 1e-4, 1.0) / D_star(dim, 0.1, 1.0, 1.0, 1e-4, 1.0)
+    assert ratio == pytest.approx(exact_over_first, rel=1e-4)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_fe_heavy_impurity_is_brownian(dim):
+    # m0/m -> infinity: the impurity distribution stays Maxwellian (width sqrt(phi) << 1)
+    # and the first Sonine approximation becomes exact.
+    ratio = D_fe(dim, 0.1, 1.0, 1.0, 1e3, 1.0) / D_star(dim, 0.1, 1.0, 1.0, 1e3, 1.0)
+    assert ratio == pytest.approx(1.0, rel=1e-5)

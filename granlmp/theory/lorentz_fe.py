@@ -57,9 +57,13 @@ def _fe_system(
     MU = mu[None, :, None]
     cz = C * MU
     rho2 = C**2 * (1.0 - MU**2)
+    # w_z >= c_z (approaching pairs) under a Gaussian: [max(c_z, -6), max(c_z, 0) + 6]
+    # holds all but e^-36 of it; from c_z itself the range is hundreds wide for a light
+    # impurity (c ~ sqrt(phi) >> 1) and n_w points would not resolve the Gaussian.
+    lower = np.maximum(cz, -6.0)
     upper = np.maximum(cz, 0.0) + 6.0
-    half = 0.5 * (upper - cz)
-    wz = cz + half * (xw[None, None, :] + 1.0)
+    half = 0.5 * (upper - lower)
+    wz = lower + half * (xw[None, None, :] + 1.0)
     fw = np.exp(-(wz**2)) / math.sqrt(math.pi) * (wz - cz) * half * ww[None, None, :]
     if a2f != 0.0:
         # marginal of the a2-corrected fluid distribution: 1 + a2 L_2^(-1/2)(w_z^2)
@@ -135,7 +139,9 @@ def D_fe(
         dim, eta, alpha, alpha0, mass_ratio, size_ratio, a2_correction
     )
     if c_max is None:
-        c_max = 7.0 * math.sqrt(max(phi, 1.0))
+        # The impurity's Maxwellian has width sqrt(phi): a heavy impurity (phi << 1) on a
+        # grid of width 7 would sit in the first element or two.
+        c_max = 7.0 * math.sqrt(phi)
 
     def solve(ne: int) -> float:
         M, b, mom = _fe_system(dim, phi, hh, nu0, zeta, ne, c_max, n_mu, n_w, a2f, a2i)
