@@ -265,18 +265,27 @@ def sonine_coefficients(
     return _solve(dim, eta, alpha, alpha0, mass_ratio, size_ratio, order, a2_correction)[0]
 
 
-def _solve(dim: int, eta: float, alpha: float, alpha0: float | None, mass_ratio: float,
-           size_ratio: float, order: int, a2_correction: bool
-           ) -> tuple[NDArray[np.float64], float]:
-    """(Galerkin coefficients, phi): one setup (phi_hcs solve) per call."""
+def _galerkin_system(dim: int, eta: float, alpha: float, alpha0: float | None,
+                     mass_ratio: float, size_ratio: float, order: int, a2_correction: bool
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
+    """Matrix M = nu0 C + (zeta/2) K and source b of Eq. (4.22) on the first ``order``
+    Sonine functions, and phi: one setup (phi_hcs solve) per call."""
     if int(order) != order or order < 1:
         raise ValueError(f"order must be an integer >= 1, got {order!r}")
     phi, hh, nu0, zeta, a2f, a2i = _setup(
         dim, eta, alpha, alpha0, mass_ratio, size_ratio, a2_correction
     )
     C, K = sonine_matrices(dim, phi, hh, int(order), a2f)
-    M = nu0 * C + 0.5 * zeta * K
-    return np.linalg.solve(M, _rhs(dim, phi, int(order), a2i)), phi
+    return nu0 * C + 0.5 * zeta * K, _rhs(dim, phi, int(order), a2i), phi
+
+
+def _solve(dim: int, eta: float, alpha: float, alpha0: float | None, mass_ratio: float,
+           size_ratio: float, order: int, a2_correction: bool
+           ) -> tuple[NDArray[np.float64], float]:
+    """(Galerkin coefficients, phi)."""
+    M, b, phi = _galerkin_system(dim, eta, alpha, alpha0, mass_ratio, size_ratio, order,
+                                 a2_correction)
+    return np.linalg.solve(M, b), phi
 
 
 def D_sonine(
@@ -325,12 +334,8 @@ def D_sonine_table(
     a2_correction: bool = False,
 ) -> NDArray[np.float64]:
     """D* for orders 1..max_order (nested Galerkin bases: leading blocks of one matrix)."""
-    phi, hh, nu0, zeta, a2f, a2i = _setup(
-        dim, eta, alpha, alpha0, mass_ratio, size_ratio, a2_correction
-    )
-    C, K = sonine_matrices(dim, phi, hh, int(max_order), a2f)
-    M = nu0 * C + 0.5 * zeta * K
-    b = _rhs(dim, phi, int(max_order), a2i)
+    M, b, phi = _galerkin_system(dim, eta, alpha, alpha0, mass_ratio, size_ratio, max_order,
+                                 a2_correction)
     out = np.empty(max_order)
     for n in range(1, max_order + 1):
         out[n - 1] = -np.linalg.solve(M[:n, :n], b[:n])[0] * phi / 2.0

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from .contact import chi, chi0
 from .hcs import (
-    D_star,
     D_star_self,
     a2,
     h,
@@ -45,9 +44,9 @@ def theory_table(
     ``D``                 first Sonine / first cumulant D*, Eq. (4.7)
     ``D_sonine2``         second Sonine approximation (Maxwellian reference)
     ``D_sonine2_a2``      second Sonine with the fluid a2 correction
-    ``D_enskog``          converged Sonine solution of Eq. (4.22) (finite-element
-                          fallback with a RuntimeWarning when the Sonine series
-                          does not converge)
+    ``D_enskog``          converged Sonine solution of Eq. (4.22), or ``D_fe`` where
+                          the Sonine series does not converge (as :func:`D_enskog`,
+                          which also warns; the table does not)
     ``D_fe``              finite-element solution of Eq. (4.22) (Maxwellian reference)
     ``D_self``            Eq. (5.1) (only when the impurity is mechanically equal)
 
@@ -56,6 +55,7 @@ def theory_table(
     alpha0 = validate_parameters(dim, eta, alpha, alpha0, mass_ratio, size_ratio)
     args = (dim, eta, alpha, alpha0, mass_ratio, size_ratio)
     phi = phi_hcs(*args)
+    omega1 = omega1_star(*args, phi=phi)
     out: dict[str, float] = {
         "chi": chi(dim, eta),
         "chi0": chi0(dim, eta, size_ratio),
@@ -66,8 +66,8 @@ def theory_table(
         "h": h(alpha0, mass_ratio),
         "phi": phi,
         "zeta0": zeta0_star(*args, phi=phi),
-        "omega1": omega1_star(*args, phi=phi),
-        "D": D_star(*args),
+        "omega1": omega1,
+        "D": phi / (2.0 * omega1),  # Eq. (4.7), as D_star without re-solving phi
     }
     # One Sonine table serves the second order and the converged value (nested bases:
     # order 2 is its leading block); one finite-element solve serves D_fe and the
