@@ -13,7 +13,8 @@ RunFn = Callable[..., Trajectory]
 
 
 def get_engine(name: str) -> RunFn:
-    """``run(scene, replica=0, progress=False, **kw) -> Trajectory`` of engine ``name``."""
+    """``run(scene, replica=0, progress=False, checkpoint=None) -> Trajectory`` of engine
+    ``name``; every engine takes a checkpoint path (an interrupted run resumes from it)."""
     if name == "edmd":
         from granlmp.edmd import run
     elif name == "lammps":

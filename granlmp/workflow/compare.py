@@ -10,7 +10,7 @@ from granlmp.analysis import DiffusionAnalysis
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
 from granlmp.workflow.report import pm, ratio
-from granlmp.workflow.run import run_scene, trajectory_path
+from granlmp.workflow.run import analyse_scene, trajectory_path
 
 
 def difference_sigma(a: dict[str, Any], b: dict[str, Any], key: str) -> float | None:
@@ -24,11 +24,13 @@ def difference_sigma(a: dict[str, Any], b: dict[str, Any], key: str) -> float | 
 
 def compare_scene(scene: Scene, out: Path, engines: list[str], force: bool = False,
                   progress: bool = True) -> tuple[dict[str, Any], str]:
-    results = {e: run_scene(scene, e, out, force=force, progress=progress) for e in engines}
-    analyses = {}
+    results, analyses = {}, {}
     for e in engines:
-        trajs = [Trajectory.load(trajectory_path(out, e, k)) for k in range(scene.n_replicas)]
-        analyses[e] = DiffusionAnalysis(trajs).run().results
+        results[e], analyses[e] = analyse_scene(scene, e, out, force=force, progress=progress)
+        if analyses[e] is None:  # summary from the cache: the curves need the trajectories
+            trajs = [Trajectory.load(trajectory_path(out, e, k))
+                     for k in range(scene.n_replicas)]
+            analyses[e] = DiffusionAnalysis(trajs).run().results
     first = results[engines[0]]
     from granlmp.workflow.plots import plot_observables
 

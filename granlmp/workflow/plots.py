@@ -21,11 +21,13 @@ def _plt():
 
 def theory_curves(theory: dict[str, Any], s: np.ndarray, dim: int) -> dict[str, np.ndarray]:
     """First-cumulant forms: C_vv* (Eq. 4.2), MSD* (Eq. 4.3a), D*(s) (Eq. 4.4)."""
+    from granlmp.theory import C_vv_star, D_star_of_s, msd_star
+
     w, phi = theory["omega1"], theory["phi"]
     return {
-        "cvv": np.exp(-w * s),
-        "msd": dim * phi / w * (s - (1 - np.exp(-w * s)) / w),
-        "D_s": theory["D"] * (1 - np.exp(-w * s)),
+        "cvv": C_vv_star(s, w),
+        "msd": msd_star(s, dim, phi, w),
+        "D_s": D_star_of_s(s, theory["D"], w),
     }
 
 
@@ -37,6 +39,7 @@ def plot_observables(results: dict[str, Results], theory: dict[str, Any], out_di
     s_max = max(r.s[-1] for r in results.values())
     s_th = np.linspace(0, s_max, 400)
     names = []
+    curves = theory_curves(theory, s_th, dim)
     specs = [
         ("msd", "MSD*(s) = <|q*(s)-q*(0)|^2>", "msd", "msd_err", False),
         ("cvv", "C_vv*(s)", "cvv", "cvv_err", True),
@@ -48,8 +51,7 @@ def plot_observables(results: dict[str, Results], theory: dict[str, Any], out_di
             y, e = getattr(r, attr), getattr(r, err_attr)
             ax.plot(r.s, y, label=engine)
             ax.fill_between(r.s, y - e, y + e, alpha=0.3)
-        th = theory_curves(theory, s_th, dim)[key]
-        ax.plot(s_th, th, "k--", label="theory (first cumulant)")
+        ax.plot(s_th, curves[key], "k--", label="theory (first cumulant)")
         if key == "D_s":
             for tk, style in (("D_sonine2", ":"), ("D_enskog", "-.")):
                 if theory.get(tk) is not None:

@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from granlmp import __version__
-from granlmp.analysis import DiffusionAnalysis
+from granlmp.analysis import DiffusionAnalysis, Results
 from granlmp.engines import run_engine
 from granlmp.io import atomic_write_text, json_default
 from granlmp.scene import Scene
@@ -88,17 +88,6 @@ def mpi_rank() -> int:
     return 0
 
 
-def _accepts_checkpoint(engine: str) -> bool:
-    import inspect
-
-    from granlmp.engines import get_engine
-
-    try:
-        return "checkpoint" in inspect.signature(get_engine(engine)).parameters
-    except (ImportError, ValueError, TypeError):
-        return False
-
-
 def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
               progress: bool = True, plots: bool = True, dump: bool = False,
               writer: bool | None = None) -> dict[str, Any]:
@@ -108,6 +97,15 @@ def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = Fals
     (every rank of a domain-decomposed LAMMPS run gets the same result). A sweep worker
     runs its own scene and always writes.
     """
+    return analyse_scene(scene, engine, out_dir, force, progress, plots, dump, writer)[0]
+
+
+def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
+                  progress: bool = True, plots: bool = True, dump: bool = False,
+                  writer: bool | None = None) -> tuple[dict[str, Any], Results | None]:
+    """:func:`run_scene`, also returning the analysis results it computed (None when the
+    summary came from the cache), so that a caller needing the curves does not analyse
+    the trajectories again."""
     out = Path(out_dir)
     root = (mpi_rank() == 0) if writer is None else writer
     out.mkdir(parents=True, exist_ok=True)
@@ -115,7 +113,7 @@ def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = Fals
         cached = load_cached(out, scene, engine)
         if cached is not None:
             cached["cached"] = True
-            return cached
+            return cached, None
     if root:
         scene.save(out / "scene.toml")
     trajs = []
@@ -123,16 +121,13 @@ def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = Fals
         tp = trajectory_path(out, engine, k)
         tr = None if force else _load_replica(tp, scene, engine)
         if tr is None:
-            kw = {}
-            if _accepts_checkpoint(engine):
-                # an interrupted replica resumes from here (deleted once saved)
-                kw["checkpoint"] = out / f"checkpoint_{engine}_r{k}"
-            tr = run_engine(engine, scene, replica=k, progress=progress and root, **kw)
+            # an interrupted replica resumes from here (deleted once saved)
+            ck = out / f"checkpoint_{engine}_r{k}"
+            tr = run_engine(engine, scene, replica=k, progress=progress and root, checkpoint=ck)
             if root:
                 tr.save(tp)
-                ck = kw.get("checkpoint")
-                if ck is not None and Path(ck).exists():
-                    Path(ck).unlink()
+                if ck.exists():
+                    ck.unlink()
                 if dump and k == 0:
                     tr.write_lammps_dump(out / f"trajectory_{engine}_r0.lammpstrj")
         trajs.append(tr)
@@ -147,4 +142,4 @@ def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = Fals
     if root:
         text = json.dumps(res, indent=2, default=json_default)
         atomic_write_text(results_path(out, engine), text)
-    return res
+    return res, analysis.results
