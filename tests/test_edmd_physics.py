@@ -17,6 +17,12 @@ from granlmp import Scene  # noqa: E402
 from granlmp.edmd import run  # noqa: E402
 from granlmp.edmd.initial import initial_configuration  # noqa: E402
 from granlmp.theory import chi as contact_chi  # noqa: E402
+from granlmp.theory import (  # noqa: E402
+    enskog_frequency,
+    mean_free_length,
+    phi_hcs,
+    zeta_star_a2,
+)
 
 
 def fluid(dim, n, phi, seed=11):
@@ -46,7 +52,7 @@ def test_equilibrium_pressure_and_collision_frequency(dim, phi):
     T = s.temperature()
     chi = contact_chi(dim, phi)
     p_th = 1 + 2 ** (dim - 1) * phi * chi
-    w_th = 2 * math.pi ** ((dim - 1) / 2) / math.gamma(dim / 2) * nd * chi * math.sqrt(T)
+    w_th = enskog_frequency(dim, phi, T)
     ps, ws, cs = [], [], []
     for _ in range(10):
         t0, v0, c0, s0 = s.time, s.virial, s.collisions, s.s
@@ -67,18 +73,6 @@ def test_equilibrium_pressure_and_collision_frequency(dim, phi):
     assert abs(s.temperature() / T - 1) < 1e-10
 
 
-def a2_sonine(alpha, dim):
-    """Kurtosis a2 of the HCS (van Noije & Ernst 1998)."""
-    return 16 * (1 - alpha) * (1 - 2 * alpha**2) / (
-        9 + 24 * dim - alpha * (41 - 8 * dim) + 30 * alpha**2 * (1 - alpha))
-
-
-def zeta_star(dim, phi, alpha):
-    """Eq. (3.17): zeta* = sqrt(2) pi^((d-1)/2) / (Gamma(d/2) d) chi (1 - alpha^2)."""
-    return (math.sqrt(2) * math.pi ** ((dim - 1) / 2) / (math.gamma(dim / 2) * dim)
-            * contact_chi(dim, phi) * (1 - alpha**2))
-
-
 @pytest.mark.parametrize("dim,cooling", [(3, "rescaled"), (2, "free")])
 def test_hcs_cooling_rate(dim, cooling):
     """-d lnT_cooled/ds = zeta* (1 + 3 a2 / 16) (Eq. 3.17 with the Sonine correction).
@@ -93,7 +87,7 @@ def test_hcs_cooling_rate(dim, cooling):
                               sample_interval=0.5, tracers=dict(kind="self", count=10),
                               observables=["cooling"], seed=5), warn=False)
     tr = run(sc)
-    th = zeta_star(dim, phi, alpha) * (1 + 3 * a2_sonine(alpha, dim) / 16)
+    th = zeta_star_a2(dim, phi, alpha)
     # Block estimates of the slope over 6 windows of 6 units of s.
     rates = []
     for b in range(6):
@@ -109,36 +103,12 @@ def test_hcs_cooling_rate(dim, cooling):
     edges = np.searchsorted(tr.s, 6.0 * np.arange(7))
     cpb = np.diff(tr.collisions_per_particle[edges]) / np.diff(tr.s[edges])
     c, dc = block_stats(cpb)
-    c_th = 2 * math.pi ** ((dim - 1) / 2) / math.gamma(dim / 2) * contact_chi(dim, phi) \
-        / math.sqrt(2)
+    c_th = enskog_frequency(dim, phi) * mean_free_length(dim, phi) / math.sqrt(2.0)
     assert abs(c - c_th) < 4 * dc + sys_rel * c_th, (c, dc, c_th)
     if cooling == "rescaled":
         assert np.all(np.abs(tr.T - 1) < 0.05)
     else:
         assert tr.T[-1] < 0.5 * tr.T[0]
-
-
-def phi_hcs_theory(dim, phi, alpha, alpha0, mass_ratio, size_ratio):
-    """phi = m T0 / (m0 T) from equal cooling rates, Eq. (3.18): the theory module when
-    importable, else the Maxwellian (Garzo-Dufty) form with the impurity collision rate
-    normalised so that an impurity identical to the fluid gets phi = 1."""
-    try:
-        from granlmp.theory.hcs import phi_hcs
-
-        return float(phi_hcs(dim, phi, alpha, alpha0, mass_ratio, size_ratio))
-    except ImportError:  # pragma: no cover - theory layer missing
-        pass
-    h = (1 + alpha0) / (2 * (1 + mass_ratio))
-    sbar = 0.5 * (1 + size_ratio)
-    nu = 8 * h / dim * sbar ** (dim - 1) * math.pi ** ((dim - 1) / 2) / math.gamma(dim / 2) \
-        * contact_chi(dim, phi)
-    rhs = zeta_star(dim, phi, alpha) / nu
-    from scipy.optimize import brentq
-
-    def f(x):
-        return math.sqrt(1 + x) * (1 - h * (1 + x) / x) - rhs
-
-    return brentq(f, 1e-6, 1e6)
 
 
 def test_impurity_temperature_ratio():
@@ -155,7 +125,7 @@ def test_impurity_temperature_ratio():
     ratio = (v0sq / 3.0) / tr.T
     blocks = ratio[1:].reshape(8, -1).mean(axis=1)
     r, dr = block_stats(blocks)
-    th = phi_hcs_theory(3, phi, alpha, alpha0, m0, 1.0)
+    th = phi_hcs(3, phi, alpha, alpha0, m0, 1.0)
     assert th < 0.95 / m0  # non-equipartition: the more inelastic impurity is colder
     assert abs(r - th) < 4 * dr + 0.05 * th, (r, dr, th)
     assert r < 0.97 / m0  # clearly below equipartition m/m0

@@ -59,6 +59,11 @@ def mean_free_time(scene: Scene) -> float:
     return 1.0 / enskog_frequency(scene.dim, scene.packing_fraction)
 
 
+def tc_time(scene: Scene) -> float:
+    """TC-model time (Luding & McNamara 1998): ``tc_model`` mean free times at T0."""
+    return float(scene.edmd_setting("tc_model")) * mean_free_time(scene)
+
+
 def build_system(scene: Scene, replica: int = 0, cell_factor: float = 1.0) -> _core.System:
     """The C++ system for a Scene: initial lattice and velocities from the seed and replica
     (numpy SeedSequence([seed, replica])), TC-model time from ``tc_model``."""
@@ -69,7 +74,7 @@ def build_system(scene: Scene, replica: int = 0, cell_factor: float = 1.0) -> _c
     species = np.zeros(nf + ni, dtype=np.int32)
     species[nf:] = 1
     a, a0, a00 = scene.alpha, scene.alpha0, scene.alpha00
-    tc = float(scene.edmd_setting("tc_model")) * mean_free_time(scene)
+    tc = tc_time(scene)
     return _core.System(
         scene.dim, scene.box_length, pos, vel, species, nf,
         [1.0, float(scene.mass_ratio)], [1.0, float(scene.size_ratio)],
@@ -94,6 +99,7 @@ class _Runner:
             self.tracers = np.arange(scene.n_particles, scene.n_total, dtype=np.int32)
         nt = len(self.tracers)
         self.monitor_on = "homogeneity" in scene.observables
+        self.checkpoint_interval = float(scene.edmd_setting("checkpoint_interval"))
         self.out: dict[str, np.ndarray] = {
             "t": np.zeros(m), "T": np.zeros(m), "lnT_cooled": np.zeros(m),
             "collisions_per_particle": np.zeros(m), "pos": np.zeros((m, nt, d)),
@@ -153,11 +159,10 @@ class _Runner:
 
     # ----------------------------------------------------------------------- run
     def _maybe_checkpoint(self) -> None:
-        interval = float(self.scene.edmd_setting("checkpoint_interval"))
-        if self.path is None or interval <= 0 or self.system is None:
+        if self.path is None or self.checkpoint_interval <= 0 or self.system is None:
             return
         done = 2.0 * (int(self.system.collisions) - int(self.prog["last_ckpt_coll"])) / self.n_total
-        if done >= interval:
+        if done >= self.checkpoint_interval:
             self.save()
 
     def _after_chunk(self) -> None:
@@ -263,6 +268,7 @@ class _Runner:
             monitors = {"transverse_ratio": o["transverse_ratio"],
                         "structure_factor_kmin": o["structure_factor_kmin"]}
         counters = {k: int(v) for k, v in sysm.counters().items()}
+        memory = int(sysm.memory_bytes())
         # Conservation record of the final state: total momentum per particle (zero up to
         # round-off; rescaling would amplify any drift) and the simulated temperature.
         vel_all = np.asarray(sysm.velocities())
@@ -270,11 +276,10 @@ class _Runner:
         momentum = (masses[:, None] * vel_all).sum(axis=0) / self.n_total
         meta = {
             "engine": "edmd", "code_version": granlmp.__version__,
-            "settings": dict(sc.edmd_settings), "tc_time": float(
-                sc.edmd_setting("tc_model")) * mean_free_time(sc),
+            "settings": dict(sc.edmd_settings), "tc_time": tc_time(sc),
             "cells_per_side": int(sysm.cells_per_side),
-            "memory_bytes": int(sysm.memory_bytes()),
-            "bytes_per_particle": float(sysm.memory_bytes()) / self.n_total,
+            "memory_bytes": memory,
+            "bytes_per_particle": memory / self.n_total,
             "wall_s": float(self.prog["wall_s"]), "cpu_s": float(self.prog["cpu_s"]),
             "counters": counters,
             "n_total": self.n_total, "replica": self.replica,
