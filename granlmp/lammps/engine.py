@@ -394,7 +394,8 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         counters["steps"] += n
         state["step"] += n
         state["dirty"] = False
-        Tn = temperature(atoms.v())
+        # compute Tf (fluid, sum m v^2/(d N_f)): one reduction, not a gather of every atom
+        Tn = float(lmp.extract_compute("Tf", 0, 0))
         if not math.isfinite(Tn) or Tn <= 0.0:
             raise fail(f"fluid temperature became {Tn!r} at step {state['step']}", "temperature")
         fext = max(abs(float(lmp.extract_fix("fext", 0, 1, 2))),
@@ -559,8 +560,10 @@ def _finish_meta(meta: dict[str, Any], counters: dict[str, int], state: dict[str
         "max_overlap": fext / ds.kn_min,
         "max_overlap_fraction": fext / ds.kn_min / sigma_min,
         "max_overlap_method": ("largest |F_a| (fix ave/histo of fx fy fz every nevery steps) / "
-                               "k_n of the softest pair: exact for a single contact at its "
-                               "peak with the force along an axis, within sqrt(d) otherwise"),
+                               "k_n of the softest pair. For one contact along an axis an upper "
+                               "bound: the damping force adds to k_n xi before the peak "
+                               "(max F / k_n xi_max = 1.002, 1.026, 1.10 at alpha = 0.9, "
+                               "0.7, 0.5); up to sqrt(d) low for a contact off the axes"),
         "collisions_method": ("contact counting: compute contact/atom every ncontact steps, "
                               "collisions = integral of contacts dt / tc_discrete (the "
                               "phase-averaged duration of a Verlet contact of the "
