@@ -36,7 +36,7 @@ except ModuleNotFoundError:  # pragma: no cover
 
 import tomli_w
 
-from granlmp.theory.contact import ETA_MAX, number_density, sphere_volume
+from granlmp.theory.contact import ETA_MAX, mean_free_length, number_density, sphere_volume
 
 # Freezing packing fractions of the equilibrium hard-sphere / hard-disk fluid.
 # 3D: fluid-solid coexistence starts at 0.494 (Hoover & Ree, J. Chem. Phys. 49, 3609
@@ -188,13 +188,9 @@ class Scene:
         return number_density(self.dim, self.packing_fraction)
 
     @property
-    def reduced_density(self) -> float:
-        return self.number_density
-
-    @property
     def mean_free_path_unit(self) -> float:
         """l = 1/(n sigma^(d-1)), the paper's length unit (below Eq. 2.16)."""
-        return 1.0 / self.number_density
+        return mean_free_length(self.dim, self.packing_fraction)
 
     @property
     def n_impurities(self) -> int:

@@ -29,6 +29,7 @@ from granlmp.lammps.contact import (  # noqa: E402
     damping_ratio,
     fit_damping_restitution,
     peak_overlap,
+    restitution_from_damping_ratio,
     spring_constant,
     verlet_restitution,
 )
@@ -87,6 +88,21 @@ def test_damping_ratio_matches_notes(alpha, b_ref, w0tc_ref):
     assert b == pytest.approx(b_ref, abs=2e-6)
     kn = spring_constant(0.5, alpha, 1.0)
     assert math.sqrt(kn / 0.5) == pytest.approx(w0tc_ref, abs=2e-5)
+
+
+@pytest.mark.parametrize("alpha", [0.95, 0.7, 0.5, 0.2])
+def test_damping_ratio_against_the_damped_oscillator(alpha):
+    # Integrate xi'' = -xi - 2 b xi' (omega0 = 1) from xi = 0, xi' = 1 until xi returns
+    # to 0: the exit speed is the restitution of the linear-dashpot contact.
+    from scipy.integrate import solve_ivp
+
+    b = damping_ratio(alpha)
+    back = solve_ivp(lambda t, y: [y[1], -y[0] - 2 * b * y[1]], [0, 10], [0.0, 1.0],
+                     events=lambda t, y: y[0] if t > 1e-9 else 1.0, rtol=1e-11, atol=1e-13)
+    exit_speed = -back.y_events[0][0][1]
+    assert exit_speed == pytest.approx(alpha, rel=1e-8)
+    assert back.t_events[0][0] == pytest.approx(math.pi / math.sqrt(1 - b * b), rel=1e-8)
+    assert restitution_from_damping_ratio(b) == pytest.approx(alpha, rel=1e-12)
 
 
 def test_verlet_model_converges_and_fit_inverts():

@@ -30,7 +30,6 @@ __all__ = ["CHECKPOINT_VERSION", "LammpsCheckpointWarning", "read_checkpoint",
            "write_checkpoint"]
 
 CHECKPOINT_VERSION = 1
-ATOM_KEYS = ("x", "v", "f", "image", "type")
 SAMPLE_KEYS = ("s", "t", "T", "lnT_cooled", "coll", "transverse_ratio",
                "structure_factor_kmin", "pos", "vel")
 

@@ -46,8 +46,8 @@ from granlmp.scene import Scene, SceneError
 SWEEP_KEYS = {"engines", "out", "base", "grid", "points"}
 
 
-def point_name(point: dict[str, Any]) -> str:
-    return ",".join(f"{k}={v}" for k, v in point.items())
+def point_name(point: dict[str, Any], sep: str = ",") -> str:
+    return sep.join(f"{k}={v}" for k, v in point.items())
 
 
 def expand(spec: dict[str, Any]) -> list[tuple[dict[str, Any], Scene]]:
@@ -82,20 +82,21 @@ def expand(spec: dict[str, Any]) -> list[tuple[dict[str, Any], Scene]]:
 
 
 def _run_point(scene_toml: str, engine: str, out_dir: str, force: bool) -> dict[str, Any]:
+    from granlmp.lammps.parallel import SERIAL_ENV
     from granlmp.workflow.run import run_scene
 
     # Each worker runs its own scene: LAMMPS on this process alone, files written here.
-    old = os.environ.get("GRANLMP_LAMMPS_SERIAL")
-    os.environ["GRANLMP_LAMMPS_SERIAL"] = "1"
+    old = os.environ.get(SERIAL_ENV)
+    os.environ[SERIAL_ENV] = "1"
     try:
         scene = Scene.from_toml(scene_toml, warn=False)
         res = run_scene(scene, engine, Path(out_dir), force=force, progress=False,
                         writer=True)
     finally:
         if old is None:
-            del os.environ["GRANLMP_LAMMPS_SERIAL"]
+            del os.environ[SERIAL_ENV]
         else:
-            os.environ["GRANLMP_LAMMPS_SERIAL"] = old
+            os.environ[SERIAL_ENV] = old
     return {k: v for k, v in res.items() if k not in ("engine_meta", "theory")}
 
 

@@ -7,27 +7,25 @@ from pathlib import Path
 from typing import Any
 
 from granlmp.workflow.report import pm, ratio
+from granlmp.workflow.sweep import point_name
 
 
 def sweep_table(rows: list[dict[str, Any]]) -> str:
     lines = ["| engine | point | D* Einstein | D* Green-Kubo | D* theory | D_E/D_th | "
              "D_GK/D_th | L/L_shear | homogeneous |", "|---" * 9 + "|"]
     for r in rows:
+        pt = point_name(r["point"], ", ")
         if "error" in r:
-            lines.append(f"| {r['engine']} | {_pt(r)} | failed: {r['error']} |||||||")
+            lines.append(f"| {r['engine']} | {pt} | failed: {r['error']} |||||||")
             continue
         h = r.get("homogeneity", {})
         lines.append(
-            f"| {r['engine']} | {_pt(r)} | {pm(r['D_einstein'], r['D_einstein_err'])} | "
+            f"| {r['engine']} | {pt} | {pm(r['D_einstein'], r['D_einstein_err'])} | "
             f"{pm(r['D_green_kubo'], r['D_green_kubo_err'])} | {pm(r['D_theory'], None)} | "
             f"{ratio(r['D_einstein'], r['D_theory'])} | "
             f"{ratio(r['D_green_kubo'], r['D_theory'])} | "
             f"{h.get('L_over_L_shear', float('nan')):.2f} | {h.get('homogeneous')} |")
     return "\n".join(lines)
-
-
-def _pt(r: dict[str, Any]) -> str:
-    return ", ".join(f"{k}={v}" for k, v in r["point"].items())
 
 
 def sweep_figure(rows: list[dict[str, Any]], path: Path) -> str | None:
