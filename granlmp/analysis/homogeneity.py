@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from granlmp.theory.contact import structure_factor_zero
 from granlmp.trajectory import Trajectory
 
 R_CAP = 5.0
@@ -46,19 +47,6 @@ def transverse_threshold(l_over_lc: float) -> float:
         return 2.0
     r = 1.0 / (1.0 - l_over_lc**2) if l_over_lc < 1 else math.inf
     return 2.0 * min(r, R_CAP)
-
-
-def structure_factor_zero(dim: int, eta: float) -> float:
-    """S(k -> 0) = 1/(d(beta P)/dn) of the equilibrium hard-sphere or hard-disk fluid.
-
-    3D: Carnahan-Starling, (1-eta)^4/(1+4eta+4eta^2-4eta^3+eta^4). 2D: Henderson's
-    Z = (1 + eta^2/8)/(1-eta)^2, so S(0) = 1/(Z + eta dZ/deta).
-    """
-    if dim == 3:
-        return (1 - eta) ** 4 / (1 + 4 * eta + 4 * eta**2 - 4 * eta**3 + eta**4)
-    z = (1 + eta**2 / 8) / (1 - eta) ** 2
-    dz = (eta / 4) / (1 - eta) ** 2 + 2 * (1 + eta**2 / 8) / (1 - eta) ** 3
-    return 1.0 / (z + eta * dz)
 
 
 def homogeneity_report(trajectories: list[Trajectory]) -> dict[str, Any]:

@@ -15,6 +15,7 @@ from .contact import (
     mean_free_length,
     number_density,
     sphere_volume,
+    structure_factor_zero,
 )
 from .hcs import (
     C_vv_star,
@@ -67,6 +68,7 @@ __all__ = [
     "a2",
     "chi",
     "chi0",
+    "structure_factor_zero",
     "collision_number",
     "cooling_rate0",
     "critical_wavenumbers",

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["ETA_MAX", "chi", "chi0", "sphere_volume", "number_density", "mean_free_length"]
+__all__ = ["ETA_MAX", "chi", "chi0", "dlnchi_deta", "structure_factor_zero", "sphere_volume",
+           "number_density", "mean_free_length"]
 
 #: Upper bound (inclusive) accepted for the packing fraction: fluid branch of
 #: hard spheres up to freezing (0.494) and hard disks up to ~0.70.
@@ -57,6 +58,21 @@ def chi(dim: int, eta: float) -> float:
     if dim == 3:
         return (1.0 - 0.5 * eta) / (1.0 - eta) ** 3
     return (1.0 - 7.0 * eta / 16.0) / (1.0 - eta) ** 2
+
+
+def dlnchi_deta(dim: int, eta: float) -> float:
+    """d ln chi/d eta of :func:`chi` (Carnahan-Starling / Henderson)."""
+    if dim == 3:
+        return -0.5 / (1.0 - 0.5 * eta) + 3.0 / (1.0 - eta)
+    return -(7.0 / 16.0) / (1.0 - 7.0 * eta / 16.0) + 2.0 / (1.0 - eta)
+
+
+def structure_factor_zero(dim: int, eta: float) -> float:
+    """S(k -> 0) = 1/(d(beta P)/dn) of the equilibrium fluid with the equation of state
+    beta P/n = 1 + 2^(d-1) eta chi that :func:`chi` implies (Carnahan-Starling in 3D,
+    Henderson in 2D): d(beta P)/dn = 1 + 2^(d-1) eta chi (2 + eta d ln chi/d eta)."""
+    return 1.0 / (1.0 + 2 ** (dim - 1) * eta * chi(dim, eta)
+                  * (2.0 + eta * dlnchi_deta(dim, eta)))
 
 
 def enskog_frequency(dim: int, eta: float, T: float = 1.0, m: float = 1.0) -> float:

@@ -31,17 +31,10 @@ from __future__ import annotations
 
 import math
 
-from .contact import chi, number_density
+from .contact import chi, dlnchi_deta, number_density
 from .hcs import validate_parameters
 
 __all__ = ["enskog_transport", "instability_lengths", "critical_wavenumbers"]
-
-
-def _dlnchi_deta(dim: int, eta: float) -> float:
-    """d ln chi/d eta for Carnahan-Starling (3D) / Henderson (2D)."""
-    if dim == 3:
-        return -0.5 / (1.0 - 0.5 * eta) + 3.0 / (1.0 - eta)
-    return -(7.0 / 16.0) / (1.0 - 7.0 * eta / 16.0) + 2.0 / (1.0 - eta)
 
 
 def enskog_transport(dim: int, eta: float, alpha: float) -> dict[str, float]:
@@ -56,7 +49,7 @@ def enskog_transport(dim: int, eta: float, alpha: float) -> dict[str, float]:
     validate_parameters(dim, eta, alpha)
     d = dim
     c = chi(d, eta)
-    dl = _dlnchi_deta(d, eta)
+    dl = dlnchi_deta(d, eta)
     a = alpha
     zeta = (d + 2) / (4.0 * d) * c * (1.0 - a**2)
     # shear viscosity
