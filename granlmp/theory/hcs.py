@@ -52,6 +52,11 @@ __all__ = [
 ]
 
 
+def is_self(alpha: float, alpha0: float, mass_ratio: float, size_ratio: float) -> bool:
+    """The impurity is mechanically equal to the fluid: self-diffusion (Sec. 5)."""
+    return alpha0 == alpha and mass_ratio == 1.0 and size_ratio == 1.0
+
+
 def validate_parameters(
     dim: int,
     eta: float,
@@ -162,7 +167,7 @@ def phi_hcs(
     Elastic limit: phi -> h/(1-h) = m/m0.
     """
     alpha0 = validate_parameters(dim, eta, alpha, alpha0, mass_ratio, size_ratio)
-    if not printed and alpha0 == alpha and mass_ratio == 1.0 and size_ratio == 1.0:
+    if not printed and is_self(alpha, alpha0, mass_ratio, size_ratio):
         return 1.0  # exact root for a mechanically equal impurity
     hh = h(alpha0, mass_ratio)
     gamma = zeta_star(dim, eta, alpha) / nu_star(dim, eta, alpha0, mass_ratio, size_ratio)

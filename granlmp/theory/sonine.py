@@ -45,10 +45,12 @@ from .contact import chi0
 from .hcs import (
     a2,
     h,
+    is_self,
     phi_hcs,
     solid_angle,
     validate_parameters,
     zeta_star,
+    zeta_star_a2,
 )
 
 __all__ = [
@@ -189,10 +191,6 @@ def omega1_quadrature(
     return -0.5 * zeta - 2.0 / (dim * phi) * nu0 * float(np.sum(W * (ccp - c2)))
 
 
-def _is_self(alpha: float, alpha0: float, mass_ratio: float, size_ratio: float) -> bool:
-    return alpha0 == alpha and mass_ratio == 1.0 and size_ratio == 1.0
-
-
 def phi_hcs_a2(
     dim: int,
     eta: float,
@@ -209,12 +207,12 @@ def phi_hcs_a2(
     from scipy.optimize import brentq
 
     alpha0 = validate_parameters(dim, eta, alpha, alpha0, mass_ratio, size_ratio)
-    if _is_self(alpha, alpha0, mass_ratio, size_ratio):
+    if is_self(alpha, alpha0, mass_ratio, size_ratio):
         return 1.0
     a2f = a2(alpha, dim)
     hh = h(alpha0, mass_ratio)
     nu0 = chi0(dim, eta, size_ratio) * (0.5 * (1.0 + size_ratio)) ** (dim - 1)
-    target = zeta_star(dim, eta, alpha) * (1.0 + 3.0 * a2f / 16.0)
+    target = zeta_star_a2(dim, eta, alpha)
     p0 = phi_hcs(dim, eta, alpha, alpha0, mass_ratio, size_ratio)
 
     def f(p: float) -> float:
@@ -245,8 +243,8 @@ def _setup(
     if not a2_correction:
         return phi_hcs(dim, eta, alpha, alpha0, mass_ratio, size_ratio), hh, nu0, zeta, 0.0, 0.0
     a2f = a2(alpha, dim)
-    zeta *= 1.0 + 3.0 * a2f / 16.0
-    if _is_self(alpha, alpha0, mass_ratio, size_ratio):
+    zeta = zeta_star_a2(dim, eta, alpha)
+    if is_self(alpha, alpha0, mass_ratio, size_ratio):
         return 1.0, hh, nu0, zeta, a2f, a2f
     return phi_hcs_a2(dim, eta, alpha, alpha0, mass_ratio, size_ratio), hh, nu0, zeta, a2f, 0.0
 

@@ -7,6 +7,7 @@ from .hcs import (
     D_star_self,
     a2,
     h,
+    is_self,
     nu_star,
     omega1_star,
     phi_hcs,
@@ -78,6 +79,6 @@ def theory_table(
     out["D_fe"] = D_fe(*args)
     conv = converged_sonine(tab)
     out["D_enskog"] = out["D_fe"] if conv is None else conv
-    if alpha0 == alpha and mass_ratio == 1.0 and size_ratio == 1.0:
+    if is_self(alpha, alpha0, mass_ratio, size_ratio):
         out["D_self"] = D_star_self(dim, eta, alpha)
     return out
