@@ -159,9 +159,8 @@ def _finished(scene: Scene, replica: int, ck: dict[str, Any]) -> Trajectory:
 class _Atoms:
     """All atoms in id order, gathered over the ranks (every method is collective)."""
 
-    def __init__(self, lmp: Any, d: int):
+    def __init__(self, lmp: Any):
         self.lmp = lmp
-        self.d = d
         self.n = int(lmp.get_natoms())
 
     def gather(self, name: str, dtype: int, count: int) -> np.ndarray:
@@ -235,7 +234,7 @@ def _run(ds: Design, progress: bool, world: World, path: Path | None,
         state: dict[str, Any] = {}
 
         def fail(msg: str, reason: str) -> LammpsRunError:
-            meta.update(_finish_meta(meta, counters, state, wall0, cpu0, ds, None))
+            meta.update(_finish_meta(counters, state, wall0, cpu0, ds, None))
             meta["stopped"] = {"reason": reason, "message": msg}
             return LammpsRunError(msg, partial=sampler.trajectory(meta), reason=reason)
 
@@ -262,7 +261,7 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
     L = ds.box_length
     overlap_max = float(sc.lammps_setting("overlap_max"))
     sigma_min = min(p.sigma for p in ds.active_pairs)
-    atoms = _Atoms(lmp, d)
+    atoms = _Atoms(lmp)
     typ = atoms.gather("type", 0, 1).copy()
     m = atoms.gather("rmass", 1, 1).copy()
     ids = np.arange(1, atoms.n + 1)
@@ -424,7 +423,7 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         if n_fix_samples(ds.ncontact) > 0 and state["step"] % ds.ncontact == 0:
             state["c_last"] = float(lmp.extract_compute("ncons", 0, 0))
         state["checkpoints"] = int(state.get("checkpoints", 0)) + 1
-        fm = _finish_meta(meta, counters, state, wall0, cpu0, ds, None)
+        fm = _finish_meta(counters, state, wall0, cpu0, ds, None)
         st = dict(state)
         st["wall_prev"], st["cpu_prev"] = fm["wall_s"], fm["cpu_s"]
         st["cpu_all_prev"] = (float(state.get("cpu_all_prev", 0.0))
@@ -535,13 +534,12 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         out = Path("runs") / "lammps" / f"{sc.key()}_r{ds.replica}" / "final.data"
         lmp.command(f"write_data {out}")
     save("complete")
-    meta.update(_finish_meta(meta, counters, state, wall0, cpu0, ds, world))
+    meta.update(_finish_meta(counters, state, wall0, cpu0, ds, world))
     return sampler.trajectory(meta)
 
 
-def _finish_meta(meta: dict[str, Any], counters: dict[str, int], state: dict[str, Any],
-                 wall0: float, cpu0: float, ds: Design, world: World | None
-                 ) -> dict[str, Any]:
+def _finish_meta(counters: dict[str, int], state: dict[str, Any], wall0: float,
+                 cpu0: float, ds: Design, world: World | None) -> dict[str, Any]:
     wall = time.perf_counter() - wall0 + float(state.get("wall_prev", 0.0))
     cpu = time.process_time() - cpu0 + float(state.get("cpu_prev", 0.0))
     fext = state.get("max_fext", 0.0)

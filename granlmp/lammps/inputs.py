@@ -281,7 +281,7 @@ def _pair_block(ds: Design) -> str:
     return "\n".join(lines)
 
 
-def _run_block(ds: Design, counts: dict[str, int]) -> str:
+def _run_block(ds: Design) -> str:
     if ds.scene.cooling == "free":
         return ("# free cooling: equilibration, then production\n"
                 "run             ${nequil}\n"
@@ -355,7 +355,7 @@ def render_input(ds: Design, dump_file: str | None = None) -> str:
                          "set             type 2 mass ${m0}"),
         "TRACER_GROUP": tracer, "PAIR": _pair_block(ds),
         "FIX2D": "fix             e2d all enforce2d" if ds.dim == 2 else "# (3D: no enforce2d)",
-        "DUMP": dump, "RUNBLOCK": _run_block(ds, counts),
+        "DUMP": dump, "RUNBLOCK": _run_block(ds),
     }
     for ij, p in (("11", p11), ("12", p12), ("22", p22)):
         tokens[f"KN{ij}"] = _f(p.kn)

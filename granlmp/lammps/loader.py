@@ -28,6 +28,8 @@ REQUIRED_PACKAGES = ("GRANULAR",)
 
 _LOADED: ModuleType | None = None
 _MPI_PATH: str | None = None
+_VERSION: dict[str, Any] | None = None
+_SILENT = ("-log", "none", "-screen", "none", "-nocite")  # no log file, no screen output
 
 
 class LammpsUnavailable(RuntimeError):
@@ -89,7 +91,7 @@ def load_lammps() -> ModuleType:
 
     Raises :class:`LammpsUnavailable` naming what is missing and how to install it.
     """
-    global _LOADED
+    global _LOADED, _VERSION
     if _LOADED is not None:
         return _LOADED
     if importlib.util.find_spec("lammps") is None:
@@ -104,7 +106,7 @@ def load_lammps() -> ModuleType:
                                 f"{INSTALL_HINT}") from None
     # Creating an instance is what dlopens liblammps.so (and with it libmpi.so.12).
     try:
-        lmp = mod.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        lmp = mod.lammps(cmdargs=list(_SILENT))
     except OSError as exc:
         where = ", ".join(str(p.parent) for p in mpi_library_candidates()[:4])
         missing = MPI_SONAME if MPI_SONAME in str(exc) else "a shared library"
@@ -117,12 +119,15 @@ def load_lammps() -> ModuleType:
                                 f"{INSTALL_HINT}") from None
     try:
         missing_pk = [p for p in REQUIRED_PACKAGES if not lmp.has_package(p)]
+        version = int(lmp.version())
     finally:
         lmp.close()
     if missing_pk:
         raise LammpsUnavailable(
             f"this LAMMPS build lacks the package(s) {missing_pk}; install the PyPI wheel "
             f"with: {INSTALL_HINT}")
+    _VERSION = {"lammps_version": version, "lammps_module": getattr(mod, "__version__", None),
+                "mpi_library": _MPI_PATH}
     _LOADED = mod
     return mod
 
@@ -135,7 +140,7 @@ def new_lammps(omp_threads: int = 1, extra_args: list[str] | None = None,
     gran/hooke has an /omp variant, pair granular does not (notes Sec. 3.3).
     """
     mod = load_lammps()
-    args = ["-log", "none", "-screen", "none", "-nocite"]
+    args = list(_SILENT)
     if omp_threads > 1:
         args += ["-pk", "omp", str(omp_threads), "-sf", "omp"]
     if extra_args:
@@ -148,19 +153,8 @@ def new_lammps(omp_threads: int = 1, extra_args: list[str] | None = None,
         raise LammpsUnavailable(f"starting LAMMPS failed: {exc}") from None
 
 
-_VERSION: dict[str, Any] | None = None
-
-
 def lammps_version() -> dict[str, Any]:
-    """Version facts for Trajectory.meta (computed once per process)."""
-    global _VERSION
-    if _VERSION is None:
-        mod = load_lammps()
-        lmp = mod.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
-        try:
-            _VERSION = {"lammps_version": int(lmp.version()),
-                        "lammps_module": getattr(mod, "__version__", None),
-                        "mpi_library": _MPI_PATH}
-        finally:
-            lmp.close()
+    """Version facts for Trajectory.meta (recorded by :func:`load_lammps`'s probe)."""
+    load_lammps()
+    assert _VERSION is not None
     return dict(_VERSION)
