@@ -61,12 +61,18 @@ def _t_factor(n: int) -> float:
     return float(stats.t.ppf(0.5 + 0.6827 / 2, max(n - 1, 1)))
 
 
-def _mean_err(values: np.ndarray) -> tuple[float, float]:
+def _sem(values: np.ndarray) -> Any:
+    """Error of the mean over the first axis (blocks), Student-t scaled; nan for < 2."""
     values = np.asarray(values, dtype=float)
     b = values.shape[0]
     if b < 2:
-        return float(values.mean()), math.nan
-    return float(values.mean()), float(values.std(ddof=1) / math.sqrt(b) * _t_factor(b))
+        return np.full(values.shape[1:], math.nan) if values.ndim > 1 else math.nan
+    return values.std(axis=0, ddof=1) / math.sqrt(b) * _t_factor(b)
+
+
+def _mean_err(values: np.ndarray) -> tuple[float, float]:
+    values = np.asarray(values, dtype=float)
+    return float(values.mean()), float(_sem(values))
 
 
 class DiffusionAnalysis:
@@ -125,9 +131,9 @@ class DiffusionAnalysis:
         v = [tr.reduced_velocities()[:m] for tr in self.trajectories]
         n_tr = sum(x.shape[1] for x in q)
         if len(self.trajectories) >= MIN_REPLICA_BLOCKS:
-            blocks = self._replica_blocks(q, v)
+            kind, blocks = "replicas", self._replica_blocks(q, v)
         elif n_tr >= self.n_blocks:
-            blocks = self._tracer_blocks(q, v)
+            kind, blocks = "tracers", self._tracer_blocks(q, v)
         else:
             # Few tracers: time blocks, as many as keep each block >= 30/omega1 long (the
             # MSD fit needs lags from 5/omega1 to a third of the block), at least 2.
@@ -136,7 +142,7 @@ class DiffusionAnalysis:
             nb = self.n_blocks
             if math.isfinite(w0) and w0 > 0:
                 nb = int(min(self.n_blocks, max(2, (m * self.ds * w0) // 30)))
-            blocks = self._time_blocks(q, v, nb)
+            kind, blocks = "time", self._time_blocks(q, v, nb)
         nb = len(blocks)
         lags = min(b[0].shape[0] for b in blocks)
         msd_b = np.array([b[0][:lags] for b in blocks])      # (B, lags)
@@ -153,7 +159,7 @@ class DiffusionAnalysis:
         phi = 2.0 * v2_all / d
 
         omega1 = _fit_omega1(s, cvv_all)
-        s_lo, s_hi = self._fit_window(s, omega1)
+        s_lo, s_hi, diffusive = self._fit_window(s, omega1)
         s_a, s_b = self.plateau if self.plateau is not None else (s_lo, s_hi)
         pl = (s >= s_a) & (s <= s_b)
         if pl.sum() < 1:
@@ -181,31 +187,26 @@ class DiffusionAnalysis:
         gk_b = np.array([gk_curve(x) for x in acf_b])
         phi_b = 2.0 * v2_b / d
         cvv_b = acf_b / v2_b[:, None]
-        tf = _t_factor(nb)
-        sem = lambda a: a.std(axis=0, ddof=1) / math.sqrt(nb) * tf  # noqa: E731
-
         zeta, zeta_err = self._cooling_rate()
         r = self.results
-        r.s, r.msd, r.msd_err = s, msd_all, sem(msd_b)
-        r.cvv, r.cvv_err = cvv_all, sem(cvv_b)
-        r.D_gk_s, r.D_gk_s_err = gk_all, sem(gk_b)
+        r.s, r.msd, r.msd_err = s, msd_all, _sem(msd_b)
+        r.cvv, r.cvv_err = cvv_all, _sem(cvv_b)
+        r.D_gk_s, r.D_gk_s_err = gk_all, _sem(gk_b)
         omega1_b = np.array([_fit_omega1(s, c) for c in cvv_b])
         r.scalars = {
-            "D_einstein": D_e, "D_einstein_err": _mean_err(D_e_b)[1],
-            "D_green_kubo": D_g, "D_green_kubo_err": float(sem(gk_b[:, pl].mean(1))),
-            "phi_measured": phi, "phi_measured_err": _mean_err(phi_b)[1],
-            "omega1_fit": omega1, "omega1_fit_err": _mean_err(omega1_b)[1],
+            "D_einstein": D_e, "D_einstein_err": float(_sem(D_e_b)),
+            "D_green_kubo": D_g, "D_green_kubo_err": float(_sem(gk_b[:, pl].mean(1))),
+            "phi_measured": phi, "phi_measured_err": float(_sem(phi_b)),
+            "omega1_fit": omega1, "omega1_fit_err": float(_sem(omega1_b)),
             "zeta_measured": zeta, "zeta_measured_err": zeta_err,
             "fit_range": [float(s_lo), float(s_hi)], "plateau": [float(s_a), float(s_b)],
-            "n_blocks": nb, "block_kind": self._block_kind,
-            "diffusive": bool(getattr(self, "_diffusive", True)),
+            "n_blocks": nb, "block_kind": kind, "diffusive": bool(diffusive),
             "n_tracers": int(n_tr), "n_replicas": len(self.trajectories),
         }
         return self
 
     # -------------------------------------------------------------- blocks
     def _tracer_blocks(self, q: list[np.ndarray], v: list[np.ndarray]) -> list[tuple]:
-        self._block_kind = "tracers"
         per_tracer_msd = np.concatenate([msd(x) for x in q], axis=1)       # (M, n)
         per_tracer_acf = np.concatenate([autocorrelation(x) for x in v], axis=1)
         per_tracer_v2 = np.concatenate([(x**2).sum(-1).mean(0) for x in v])
@@ -215,7 +216,6 @@ class DiffusionAnalysis:
                  float(per_tracer_v2[g].mean()), len(g) * m) for g in groups]
 
     def _replica_blocks(self, q: list[np.ndarray], v: list[np.ndarray]) -> list[tuple]:
-        self._block_kind = "replicas"
         out = []
         for x, u in zip(q, v, strict=True):
             out.append((msd(x).mean(1), autocorrelation(u).mean(1),
@@ -224,7 +224,6 @@ class DiffusionAnalysis:
 
     def _time_blocks(self, q: list[np.ndarray], v: list[np.ndarray],
                      n_blocks: int) -> list[tuple]:
-        self._block_kind = "time"
         m = q[0].shape[0]
         length = m // n_blocks
         if length < 8:
@@ -241,18 +240,19 @@ class DiffusionAnalysis:
         return out
 
     # -------------------------------------------------------------- windows
-    def _fit_window(self, s: np.ndarray, omega1: float) -> tuple[float, float]:
+    def _fit_window(self, s: np.ndarray, omega1: float) -> tuple[float, float, bool]:
+        """(s_lo, s_hi, whether the window is in the diffusive regime)."""
         if self.fit_range is not None:
-            return self.fit_range
+            return (*self.fit_range, True)
         s_lo = 5.0 / omega1 if math.isfinite(omega1) and omega1 > 0 else s[-1] / 10
         s_hi = s[-1] / 3.0
-        self._diffusive = s_lo <= 0.7 * s_hi
-        if not self._diffusive:
+        diffusive = s_lo <= 0.7 * s_hi
+        if not diffusive:
             # Too short a run for the ideal window: fall back to the upper part of what
             # there is (the MSD is linear up to a term 2dD exp(-omega1 s)/omega1), and
             # say so in the results: D* is then biased low.
             s_lo = 0.5 * s_hi
-        return float(s_lo), float(s_hi)
+        return float(s_lo), float(s_hi), diffusive
 
     def _cooling_rate(self) -> tuple[float, float]:
         """zeta* = -d ln T/ds (Eq. 2.25), one fit per replica or per time block."""
