@@ -137,15 +137,13 @@ def calibrate(scene: Scene, n_phases: int = 64, seed: int = 12345) -> dict[str, 
     ``mean_e2`` (the phase average of e^2, what the cooling rate sees: zeta ~ 1 - <e^2>),
     ``model`` (the same average from the numpy Verlet model) and ``uncorrected_bias``
     (model mean minus alpha if alpha itself were given to LAMMPS).
-    For a self-diffusion Scene only the fluid-fluid pair exists; the impurity pairs
-    are then reported for the fluid parameters as well (they are identical).
+    The pairs are those the run uses (:attr:`Design.active_pairs`): the fluid-fluid
+    pair alone for a self-diffusion Scene.
     """
     if isinstance(n_phases, bool) or not isinstance(n_phases, int) or not 4 <= n_phases <= 4096:
         raise ValueError(f"n_phases: must be an integer in [4, 4096], got {n_phases!r}")
     ds = design(scene)
-    pairs = ds.pairs if ds.n_imp else ds.pairs[:1]
-    if ds.pair_style == "gran/hooke":
-        pairs = ds.pairs[:1]
+    pairs = ds.active_pairs  # gran/hooke implies no impurities (design() switches style)
     es = binary_collisions(ds, pairs, n_phases=n_phases, seed=seed)
     rows = []
     r = float(scene.lammps_setting("dt_over_tc"))

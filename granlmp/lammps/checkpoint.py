@@ -26,12 +26,12 @@ import granlmp
 from granlmp.io import atomic_write_bytes, json_default
 from granlmp.scene import Scene
 
+from .sampler import Sampler
+
 __all__ = ["CHECKPOINT_VERSION", "LammpsCheckpointWarning", "read_checkpoint",
            "write_checkpoint"]
 
 CHECKPOINT_VERSION = 1
-SAMPLE_KEYS = ("s", "t", "T", "lnT_cooled", "coll", "transverse_ratio",
-               "structure_factor_kmin", "pos", "vel")
 
 
 class LammpsCheckpointWarning(UserWarning):
@@ -92,7 +92,7 @@ def read_checkpoint(path: Path, scene: Scene, replica: int) -> dict[str, Any] | 
     m = int(header.get("n_samples", -1))
     want = {"x": (n, 3), "v": (n, 3), "f": (n, 3), "image": (n, 3), "type": (n,)}
     bad = [k for k, shp in want.items() if k not in atoms or atoms[k].shape != shp]
-    want_s = {k: (m,) for k in SAMPLE_KEYS[:7]}
+    want_s = {k: (m,) for k in Sampler.KEYS if k not in ("pos", "vel")}
     want_s.update(pos=(m, nt, d), vel=(m, nt, d))
     bad += [k for k, shp in want_s.items() if k not in samples or samples[k].shape != shp]
     if bad or not (0 <= m <= scene.n_samples):

@@ -315,7 +315,7 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         counters.update(h["counters"])
         sampler.load(resume["samples"])
         fix_lines = [ln for ln in setup_part(text).splitlines()
-                     if re.match(r"fix\s+(avgv|avgc|fext)\s", ln)]
+                     if re.match(rf"fix\s+({'|'.join(_MONITOR_FIXES)})\s", ln)]
         if len(fix_lines) != len(_MONITOR_FIXES):
             raise RuntimeError("template: the monitor fixes avgv, avgc, fext are not found")
         try:
