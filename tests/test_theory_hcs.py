@@ -27,6 +27,7 @@ from granlmp.theory import (
     phi_hcs,
     temperature_of_s,
     theory_table,
+    time_of_collision_number,
     zeta0_star,
     zeta_star,
     zeta_star_a2,
@@ -176,6 +177,7 @@ def test_haff_law_consistency(dim: int, alpha: float) -> None:
         )
         s = float(collision_number(t, dim, eta, alpha))
         assert s == pytest.approx(s_quad, rel=1e-9)
+        assert float(time_of_collision_number(s, dim, eta, alpha)) == pytest.approx(t, rel=1e-12)
         assert float(temperature_of_s(s, zs)) == pytest.approx(T, rel=1e-12)
     # dT/dt = -zeta(t) T with zeta(t) = zeta* v(t)/l (Eq. 2.18)
     t, dt = 2.0, 1e-5

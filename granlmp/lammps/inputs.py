@@ -31,7 +31,7 @@ import numpy as np
 
 import granlmp
 from granlmp.scene import Scene, SceneWarning
-from granlmp.theory import chi, enskog_frequency, zeta_star
+from granlmp.theory import chi, enskog_frequency, time_of_collision_number, zeta_star
 
 from .contact import PairContact, pair_contact, peak_overlap
 from .errors import LammpsSettingsError
@@ -111,11 +111,10 @@ class Design:
 
     def time_of_s(self, s: float) -> float:
         """Enskog/Haff estimate of t(s) from t = 0 (T0 = 1), Eq. 2.24 inverted."""
-        v0 = math.sqrt(2.0)
-        if self.scene.cooling == "rescaled" or self.zeta_star == 0.0:
-            return s * self.ell / v0
-        z = self.zeta_star
-        return 2.0 * self.ell / (v0 * z) * math.expm1(z * s / 2.0)
+        sc = self.scene
+        z = 0.0 if sc.cooling == "rescaled" else self.zeta_star
+        return float(time_of_collision_number(s, sc.dim, sc.packing_fraction, sc.alpha,
+                                              zeta=z))
 
     def as_meta(self) -> dict[str, Any]:
         return {

@@ -47,6 +47,7 @@ __all__ = [
     "D_star_of_s",
     "haff_temperature",
     "collision_number",
+    "time_of_collision_number",
     "temperature_of_s",
     "cooling_rate0",
 ]
@@ -333,6 +334,21 @@ def collision_number(
         return v0 * t / ell
     z0 = zeta * v0 / ell
     return 2.0 / zeta * np.log1p(0.5 * z0 * t)
+
+
+def time_of_collision_number(
+    s: ArrayLike, dim: int, eta: float, alpha: float, T0: float = 1.0, zeta: float | None = None
+) -> NDArray[np.float64]:
+    """Inverse of :func:`collision_number` (Eq. 2.24): t = (2/zeta(0)) [exp(zeta* s/2) - 1];
+    elastic (or ``zeta`` = 0, a rescaled run) t = s l/v(0)."""
+    if zeta is None:
+        zeta = zeta_star(dim, eta, alpha)
+    s = np.asarray(s, dtype=float)
+    v0 = math.sqrt(2.0 * T0)
+    ell = mean_free_length(dim, eta)
+    if zeta == 0.0:
+        return s * ell / v0
+    return 2.0 * ell / (v0 * zeta) * np.expm1(0.5 * zeta * s)
 
 
 def temperature_of_s(s: ArrayLike, zeta: float, T0: float = 1.0) -> NDArray[np.float64]:
