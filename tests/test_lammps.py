@@ -98,11 +98,15 @@ def test_damping_ratio_against_the_damped_oscillator(alpha):
 
     b = damping_ratio(alpha)
     back = solve_ivp(lambda t, y: [y[1], -y[0] - 2 * b * y[1]], [0, 10], [0.0, 1.0],
-                     events=lambda t, y: y[0] if t > 1e-9 else 1.0, rtol=1e-11, atol=1e-13)
+                     events=[lambda t, y: y[0] if t > 1e-9 else 1.0,  # separation
+                             lambda t, y: y[1]],                       # deepest overlap
+                     rtol=1e-11, atol=1e-13)
     exit_speed = -back.y_events[0][0][1]
+    tc = back.t_events[0][0]
     assert exit_speed == pytest.approx(alpha, rel=1e-8)
-    assert back.t_events[0][0] == pytest.approx(math.pi / math.sqrt(1 - b * b), rel=1e-8)
+    assert tc == pytest.approx(math.pi / math.sqrt(1 - b * b), rel=1e-8)
     assert restitution_from_damping_ratio(b) == pytest.approx(alpha, rel=1e-12)
+    assert peak_overlap(1.0, alpha, tc) == pytest.approx(back.y_events[1][0][0], rel=1e-8)
 
 
 def test_verlet_model_converges_and_fit_inverts():
