@@ -137,6 +137,21 @@ def test_collapse_watchdog_raises():
         s.advance_collisions(10**7)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_deep_prefetch_changes_nothing_but_speed(dim):
+    # The large-system pipeline only prefetches: the event sequence must be bit-identical.
+    a = make_fluid(dim, 400, 0.2, alpha=0.9)
+    b = make_fluid(dim, 400, 0.2, alpha=0.9)
+    assert not a.deep_prefetch
+    b.set_deep_prefetch(True)
+    assert b.deep_prefetch
+    for sys_ in (a, b):
+        sys_.advance_collisions(20_000)
+        sys_.advance_to_s(sys_.s + 5.0)
+    assert a.get_state() == b.get_state()
+    assert a.counters()["cell_crossings"] > 0
+
+
 def make_fluid_arrays():
     rng = np.random.default_rng(1)
     return initial_configuration(3, 300, 0, 12.0, 1.0, 1.0, rng)

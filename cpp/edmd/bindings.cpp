@@ -114,6 +114,13 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
            },
            py::arg("renormalisations"),
            "Re-sort particle storage by cell every k renormalisations (0: never).")
+      .def("set_deep_prefetch",
+           [](PySystem& s, bool on) { s.with([&](auto& x) { x.large = on; }); },
+           py::arg("on"),
+           "Use the deeper prefetch pipeline meant for systems beyond the cache (on by "
+           "default above about 1.3e5 particles). Changes speed only, never the trajectory.")
+      .def_property_readonly("deep_prefetch",
+                             [](const PySystem& s) { return s.with([](auto& x) { return x.large; }); })
       .def("set_tc", [](PySystem& s, double tc) { s.with([&](auto& x) { x.set_tc(tc); }); })
       .def("advance_collisions",
            [](PySystem& s, long long n, long long max_events) {

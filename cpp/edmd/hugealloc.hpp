@@ -11,6 +11,10 @@
 
 namespace edmd {
 
+// A load whose value is unused. Unlike a software prefetch, which measured here is dropped
+// when the address misses the TLB, it brings in the translation and the cache line.
+inline void touch(const void* p) { (void)*(const volatile char*)p; }
+
 template <class T>
 struct HugeAlloc {
   using value_type = T;

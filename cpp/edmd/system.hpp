@@ -179,6 +179,7 @@ class System {
           }
       }
     }
+    large = (size_t)n * (sizeof(Hot) + sizeof(Event)) > kLargeBytes;
     hot.resize(n);
     ident.resize(n);
     where.resize(n);
@@ -293,20 +294,33 @@ class System {
   // ------------------------------------------------------------------ advancing
   // Run until n more collisions happened (or max_events events). Returns collisions done.
   long long advance_collisions(long long ncoll, long long max_events) {
+    return large ? advance_collisions_t<true>(ncoll, max_events)
+                 : advance_collisions_t<false>(ncoll, max_events);
+  }
+  // Run until the s clock reaches s_target (stopping before the event that would pass it)
+  // or max_events events were processed. Returns true when s_target was reached; then
+  // sample_time() is the time at which s == s_target.
+  bool advance_to_s(double s_target, long long max_events) {
+    return large ? advance_to_s_t<true>(s_target, max_events)
+                 : advance_to_s_t<false>(s_target, max_events);
+  }
+
+  // Each loop is compiled once per pipeline depth (see step), so the small-system loop is
+  // exactly as tight as without the large-system path.
+  template <bool Large>
+  long long advance_collisions_t(long long ncoll, long long max_events) {
     uint64_t target = cnt.collisions + (uint64_t)std::max(0LL, ncoll);
     uint64_t ev0 = cnt.events;
     while (cnt.collisions < target && (long long)(cnt.events - ev0) < max_events) {
       int i = queue.top();
       if (i < 0) throw CollapseError("no events left: all particles are at rest");
-      step(i);
+      step<Large>(i);
     }
     return (long long)(cnt.collisions - (target - (uint64_t)std::max(0LL, ncoll)));
   }
 
-  // Run until the s clock reaches s_target (stopping before the event that would pass it)
-  // or max_events events were processed. Returns true when s_target was reached; then
-  // sample_time() is the time at which s == s_target.
-  bool advance_to_s(double s_target, long long max_events) {
+  template <bool Large>
+  bool advance_to_s_t(double s_target, long long max_events) {
     uint64_t ev0 = cnt.events;
     for (;;) {
       int i = queue.top();
@@ -321,7 +335,7 @@ class System {
         return true;
       }
       if ((long long)(cnt.events - ev0) >= max_events) return false;
-      step(i);
+      step<Large>(i);
     }
   }
 
@@ -596,6 +610,9 @@ class System {
   double bucket_events = 8.0;  // mean events per calendar bucket
   int renorm_every = 4;         // renormalise (and re-sort) every this many N collisions
   int sort_every = 1;       // sort storage every this many renormalisations (0: never)
+  // Particle records beyond the last-level cache: the deeper prefetch pipeline pays off.
+  static constexpr size_t kLargeBytes = size_t(16) << 20;
+  bool large = false;
 
  private:
   hvector<Hot> hot;
@@ -936,18 +953,68 @@ class System {
       }
     }
   }
+  // The cells whose heads particle i's next event reads, given to f (first the one that
+  // i is in or enters): for a cell crossing the new cell and the slab beyond it (offset 2
+  // along the crossing axis from the old cell, 1 in the others), else the 3^D neighbours.
+  template <class F>
+  inline void for_each_event_cell(int i, F&& f) const {
+    const Event& e = ev[i];
+    if (e.tcross <= e.tcol) {
+      const int k = e.cdir >> 1, up = e.cdir & 1;
+      int c1 = e.cc[k] + 2 * up - 1, c2 = e.cc[k] + 4 * up - 2;
+      c1 += nc * ((c1 < 0) - (c1 >= nc));
+      c2 += nc * ((c2 < 0) - (c2 >= nc));
+      int rest = 0;
+      for (int a = 0; a < D; ++a) rest += a == k ? 0 : cpart[a][e.cc[a]];
+      f(rest + cpart[k][c1]);
+      const int base = cpart[k][c2];
+      if constexpr (D == 3) {
+        const int a0 = k == 0 ? 1 : 0, a1 = k == 2 ? 1 : 2;
+        const int* n0 = &nbr_idx[a0][3 * e.cc[a0]];
+        const int* n1 = &nbr_idx[a1][3 * e.cc[a1]];
+        for (int p = 0; p < 3; ++p)
+          for (int q = 0; q < 3; ++q) f(base + n1[p] + n0[q]);
+      } else {
+        const int* n0 = &nbr_idx[1 - k][3 * e.cc[1 - k]];
+        for (int q = 0; q < 3; ++q) f(base + n0[q]);
+      }
+    } else {
+      f(cell_of(i));
+      int idx[D][3];
+      double sh[D][3];
+      neighbour_tables(i, idx, sh);
+      for_each_neighbour_cell(idx, sh, [&](int c, const double*) { f(c); });
+    }
+  }
+  template <bool Large>
   inline void step(int i) {
     Event& e = ev[i];
     const double t = queue.key(i);
     queue.pop_top();
-    // Prefetch what the next event will touch, to overlap its memory latency with this one.
+    // Request what the next event will touch, to overlap its memory latency with this one.
     // Software pipeline: the next event's own records were requested when its bucket
-    // became current; now request its partner and its neighbour-cell heads.
+    // became current; now request its partner and the heads of the cells it will read.
+    // One real load per array (touch) first: it brings in the TLB entry, without which the
+    // prefetches are dropped (measured: no effect at all at N = 1e6 without it).
+    // Small systems (in cache) skip both: their cost is not worth it there (-2 to -5% at
+    // N = 1e4, +10 to +12% at N = 1e6).
     const int nx = queue.peek();
-    if (nx >= 0) {
+    if (nx >= 0 && !Large) {
       const Event& en = ev[nx];
       __builtin_prefetch(&hot[en.partner & ~(en.partner >> 31)]);  // no branch
       prefetch_heads(nx);
+    } else if (nx >= 0) {
+      const int pj = ev[nx].partner & ~(ev[nx].partner >> 31);  // no branch
+      touch(&hot[pj]);
+      touch(&ev[pj]);
+      bool first = true;
+      for_each_event_cell(nx, [&](int c) {
+        if (first)
+          touch(&head[c]);
+        else
+          __builtin_prefetch(&head[c]);
+        first = false;
+      });
     }
     ++cnt.events;
     t_now = t;
