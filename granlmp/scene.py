@@ -153,6 +153,10 @@ _EDMD_RANGES = {
 }
 
 OBSERVABLES = ("msd", "vacf", "cooling", "homogeneity")
+# What each observable costs, so that a Scene that leaves one out skips it: "msd" samples the
+# tracers' unwrapped positions (Einstein D*, Eq. 3.13), "vacf" their velocities (C_vv*,
+# omega1, the temperature ratio and the Green-Kubo D*, Eqs. 3.15-3.20), "cooling" the fit
+# of zeta* (Eq. 2.25), "homogeneity" the O(N) monitors per sample. D* needs msd or vacf.
 
 
 @dataclass
@@ -281,8 +285,10 @@ class Scene:
         _check_range("s_equilibrate", self.s_equilibrate, 0.0, 1e7)
         _check_range("s_max", self.s_max, 0.0, 1e7, lo_open=True)
         _check_range("sample_interval", self.sample_interval, 0.0, self.s_max, lo_open=True)
-        if self.n_samples > 10**7:
-            raise SceneError("sample_interval", "gives more than 1e7 samples; make it larger")
+        # compared as a ratio first: a subnormal interval overflows the integer count
+        if not self.s_max / self.sample_interval < 10**7:
+            raise SceneError("sample_interval", f"gives more than 1e7 samples over s_max = "
+                             f"{self.s_max:g}; make it at least {self.s_max / 1e7:.3g}")
         _check_number("seed", self.seed, integer=True)
         _check_range("seed", self.seed, 0, 2**63 - 1)
         _check_number("n_replicas", self.n_replicas, integer=True)
@@ -292,7 +298,9 @@ class Scene:
         for ob in self.observables:
             if ob not in OBSERVABLES:
                 raise SceneError("observables", f"unknown observable {ob!r}; allowed {OBSERVABLES}")
-        self.observables = tuple(self.observables)
+        if "msd" not in self.observables and "vacf" not in self.observables:
+            raise SceneError("observables", "must include 'msd' or 'vacf' (D* needs one of them)")
+        self.observables = tuple(ob for ob in OBSERVABLES if ob in self.observables)
         self._validate_engine_table("lammps", self.lammps, _LAMMPS_DEFAULTS, _LAMMPS_RANGES)
         self._validate_engine_table("edmd", self.edmd, _EDMD_DEFAULTS, _EDMD_RANGES)
         if self.lammps.get("pair_style", "gran/hooke") not in ("gran/hooke", "granular"):

@@ -13,8 +13,10 @@ Per sample k (taken on the Scene's s grid after equilibration):
                 zeta* = -d lnT_cooled/ds (Eq. 2.25) is read the same way for both modes;
 * ``collisions_per_particle[k]`` measured collisions per particle since s = 0
                 (each binary collision counts for both partners, divided by N total);
-* ``pos[k]``    unwrapped tracer positions, shape (n_tracers, d), units of sigma;
-* ``vel[k]``    tracer velocities, shape (n_tracers, d), same units as ``T``;
+* ``pos[k]``    unwrapped tracer positions, shape (n_tracers, d), units of sigma
+                (None when the Scene's observables leave out "msd");
+* ``vel[k]``    tracer velocities, shape (n_tracers, d), same units as ``T``
+                (None when they leave out "vacf");
 * ``monitors``  optional per-sample homogeneity measures (name -> array of shape (M,)).
 
 The reduced variables of the paper follow without knowing the engine:
@@ -48,8 +50,8 @@ class Trajectory:
     T: np.ndarray
     lnT_cooled: np.ndarray
     collisions_per_particle: np.ndarray
-    pos: np.ndarray
-    vel: np.ndarray
+    pos: np.ndarray | None
+    vel: np.ndarray | None
     replica: int = 0
     monitors: dict[str, np.ndarray] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
@@ -62,13 +64,19 @@ class Trajectory:
             if arr.shape != (m,):
                 raise ValueError(f"Trajectory.{name} must have shape ({m},), got {arr.shape}")
             setattr(self, name, arr)
+        if self.pos is None and self.vel is None:
+            raise ValueError("Trajectory: needs tracer positions or velocities (or both)")
         for name in ("pos", "vel"):
+            if getattr(self, name) is None:
+                continue
             arr = np.asarray(getattr(self, name), dtype=float)
             if arr.ndim != 3 or arr.shape[0] != m or arr.shape[2] != self.scene.dim:
                 raise ValueError(
                     f"Trajectory.{name} must have shape ({m}, n_tracers, {self.scene.dim}), "
                     f"got {arr.shape}")
             setattr(self, name, arr)
+        if self.pos is not None and self.vel is not None and self.pos.shape != self.vel.shape:
+            raise ValueError("Trajectory.pos and .vel must have the same shape")
         self.monitors = {k: np.asarray(v, dtype=float) for k, v in self.monitors.items()}
 
     # ------------------------------------------------------------------ views
@@ -78,7 +86,7 @@ class Trajectory:
 
     @property
     def n_tracers(self) -> int:
-        return int(self.pos.shape[1])
+        return int((self.pos if self.pos is not None else self.vel).shape[1])
 
     @property
     def complete(self) -> bool:
@@ -87,10 +95,16 @@ class Trajectory:
 
     def reduced_positions(self) -> np.ndarray:
         """q* = q/l (Eq. 2.26), with l = 1/(n sigma^(d-1))."""
+        if self.pos is None:
+            raise ValueError("this trajectory has no positions (the Scene's observables "
+                             "leave out 'msd')")
         return self.pos / self.scene.mean_free_path_unit
 
     def reduced_velocities(self) -> np.ndarray:
         """v* = v/v(t), v(t) = sqrt(2T/m) the fluid thermal speed (Eq. 2.17)."""
+        if self.vel is None:
+            raise ValueError("this trajectory has no velocities (the Scene's observables "
+                             "leave out 'vacf')")
         return self.vel / np.sqrt(2.0 * self.T)[:, None, None]
 
     # -------------------------------------------------------------------- I/O
@@ -99,8 +113,10 @@ class Trajectory:
         arrays = {
             "s": self.s, "t": self.t, "T": self.T, "lnT_cooled": self.lnT_cooled,
             "collisions_per_particle": self.collisions_per_particle,
-            "pos": self.pos, "vel": self.vel,
         }
+        for name in ("pos", "vel"):
+            if getattr(self, name) is not None:
+                arrays[name] = getattr(self, name)
         for k, v in self.monitors.items():
             arrays[f"monitor__{k}"] = v
         header = {
@@ -123,11 +139,14 @@ class Trajectory:
             return cls(
                 scene=Scene.from_dict(header["scene"], warn=False), engine=header["engine"],
                 s=z["s"], t=z["t"], T=z["T"], lnT_cooled=z["lnT_cooled"],
-                collisions_per_particle=z["collisions_per_particle"], pos=z["pos"], vel=z["vel"],
+                collisions_per_particle=z["collisions_per_particle"],
+                pos=z["pos"] if "pos" in z.files else None,
+                vel=z["vel"] if "vel" in z.files else None,
                 replica=int(header.get("replica", 0)), monitors=monitors, meta=header["meta"])
 
     def write_lammps_dump(self, path: str | Path) -> None:
-        """Write the tracers as a LAMMPS text dump (id type xu yu zu vx vy vz).
+        """Write the tracers as a LAMMPS text dump (id type xu yu zu vx vy vz; the columns
+        of what was not sampled are left out).
 
         MDAnalysis reads it with ``mda.Universe(path, format="LAMMPSDUMP",
         lammps_coordinate_convention="unwrapped")``; the TIMESTEP field is the sample
@@ -139,6 +158,9 @@ class Trajectory:
         ids = np.arange(1, n + 1)
         typ = 1 if self.scene.tracers.kind == "self" else 2
 
+        columns = " ".join((["xu yu zu"] if self.pos is not None else [])
+                           + (["vx vy vz"] if self.vel is not None else []))
+
         def _w(tmp: str) -> None:
             with open(tmp, "w") as fh:
                 for k in range(self.n_samples):
@@ -147,12 +169,14 @@ class Trajectory:
                     zhi = L if d == 3 else 0.5
                     zlo = 0.0 if d == 3 else -0.5
                     fh.write(f"0 {L:.16g}\n0 {L:.16g}\n{zlo:.16g} {zhi:.16g}\n")
-                    fh.write("ITEM: ATOMS id type xu yu zu vx vy vz\n")
-                    p = np.zeros((n, 3))
-                    v = np.zeros((n, 3))
-                    p[:, :d] = self.pos[k]
-                    v[:, :d] = self.vel[k]
-                    block = np.column_stack([ids, np.full(n, typ), p, v])
-                    np.savetxt(fh, block, fmt=["%d", "%d"] + ["%.12g"] * 6)
+                    fh.write(f"ITEM: ATOMS id type {columns}\n")
+                    cols = [ids, np.full(n, typ)]
+                    for arr in (self.pos, self.vel):
+                        if arr is not None:
+                            a3 = np.zeros((n, 3))
+                            a3[:, :d] = arr[k]
+                            cols.append(a3)
+                    block = np.column_stack(cols)
+                    np.savetxt(fh, block, fmt=["%d", "%d"] + ["%.12g"] * (block.shape[1] - 2))
 
         atomic_write(Path(path), _w)

@@ -89,3 +89,51 @@ def test_four_replicas_are_the_blocks():
     r = DiffusionAnalysis(trs).run().results
     assert r["block_kind"] == "replicas" and r["n_blocks"] == 6
     assert abs(r["D_einstein"] - 0.25) < 4 * r["D_einstein_err"]
+
+
+def _observing(tr, observables):
+    """The same synthetic trajectory as a Scene observing only ``observables`` would give."""
+    from granlmp.trajectory import Trajectory
+
+    sc = Scene.from_dict({**tr.scene.to_dict(), "observables": list(observables)}, warn=False)
+    return Trajectory(scene=sc, engine=tr.engine, s=tr.s, t=tr.t, T=tr.T,
+                      lnT_cooled=tr.lnT_cooled,
+                      collisions_per_particle=tr.collisions_per_particle,
+                      pos=tr.pos if "msd" in observables else None,
+                      vel=tr.vel if "vacf" in observables else None, replica=tr.replica,
+                      meta=dict(tr.meta))
+
+
+@pytest.mark.parametrize("kind", ["tracers", "time"])
+def test_only_the_observed_parts_are_computed(kind, tmp_path):
+    """msd alone gives the same Einstein D* as both together (same window), vacf alone
+    the same Green-Kubo D*; what is not observed is None and is not stored."""
+    from granlmp.trajectory import Trajectory
+
+    count = 64 if kind == "tracers" else 1
+    full = ornstein_uhlenbeck_trajectory(scene(count=count), omega=2.0, phi=1.3, zeta=0.4,
+                                         seed=5)
+    both = DiffusionAnalysis(full, fit_range=(3.0, 6.0)).run().results
+    only_msd = DiffusionAnalysis(_observing(full, ["msd"]), fit_range=(3.0, 6.0)).run().results
+    only_vacf = DiffusionAnalysis(_observing(full, ["vacf"]), fit_range=(3.0, 6.0)).run().results
+    assert only_msd["block_kind"] == both["block_kind"] == kind
+    assert only_msd["D_einstein"] == pytest.approx(both["D_einstein"], rel=1e-12)
+    assert only_msd["D_green_kubo"] is None and only_msd["omega1_fit"] is None
+    assert only_msd["zeta_measured"] is None and only_msd.cvv.size == 0
+    assert only_vacf["D_green_kubo"] == pytest.approx(both["D_green_kubo"], rel=1e-12)
+    assert only_vacf["phi_measured"] == pytest.approx(both["phi_measured"], rel=1e-12)
+    assert only_vacf["D_einstein"] is None and only_vacf.msd.size == 0
+    # the default window without C_vv* comes from the theory's omega1 (Eq. 4.6)
+    r = DiffusionAnalysis(_observing(full, ["msd"])).run().results
+    assert r["fit_range"][0] > 0 and math.isfinite(r["D_einstein"])
+    # not observed, not stored: the file has no velocity array, the dump no v columns
+    tr = _observing(full, ["msd", "cooling"])
+    tr.save(tmp_path / "t.npz")
+    back = Trajectory.load(tmp_path / "t.npz")
+    assert back.vel is None and np.array_equal(back.pos, tr.pos)
+    with np.load(tmp_path / "t.npz") as z:
+        assert "vel" not in z.files
+    tr.write_lammps_dump(tmp_path / "t.lammpstrj")
+    assert "ITEM: ATOMS id type xu yu zu\n" in (tmp_path / "t.lammpstrj").read_text()
+    with pytest.raises(ValueError, match="no velocities"):
+        tr.reduced_velocities()

@@ -85,7 +85,7 @@ def test_hcs_cooling_rate(dim, cooling):
     sc = Scene.from_dict(dict(dim=dim, n_particles=n, packing_fraction=phi, alpha=alpha,
                               cooling=cooling, s_equilibrate=3.0, s_max=36.0,
                               sample_interval=0.5, tracers=dict(kind="self", count=10),
-                              observables=["cooling"], seed=5), warn=False)
+                              observables=["msd", "cooling"], seed=5), warn=False)
     tr = run(sc)
     th = zeta_star_a2(dim, phi, alpha)
     # Block estimates of the slope over 6 windows of 6 units of s.
@@ -118,8 +118,9 @@ def test_impurity_temperature_ratio():
                               sample_interval=0.25,
                               tracers=dict(kind="impurity", count=20, mass_ratio=m0,
                                            alpha0=alpha0, alpha00=1.0),
-                              observables=["msd"], seed=2), warn=False)
+                              observables=["vacf"], seed=2), warn=False)
     tr = run(sc)
+    assert tr.pos is None  # "msd" not observed: no positions sampled
     # phi = (m T0)/(m0 T) = <v0^2> / <v^2>_fluid with T = m <v^2>/d.
     v0sq = (tr.vel**2).sum(-1).mean(axis=1)
     ratio = (v0sq / 3.0) / tr.T

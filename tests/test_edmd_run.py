@@ -63,6 +63,7 @@ def test_trajectory_contract(tmp_path):
     sc2 = scene(cooling="free", tracers=dict(kind="self", count=5), observables=["msd"])
     tr2 = run(sc2)
     assert tr2.pos.shape == (sc2.n_samples, 5, 3) and tr2.monitors == {}
+    assert tr2.vel is None  # "vacf" not observed: no velocities sampled
     assert tr2.T[-1] < tr2.T[0]
     np.testing.assert_allclose(tr2.lnT_cooled, np.log(tr2.T))
 

@@ -248,6 +248,14 @@ def test_run_trajectory(kw):
     assert tr.meta["wall_s"] > 0 and tr.meta["cpu_s"] > 0
 
 
+def test_run_samples_only_what_is_observed():
+    sc = _scene(s_equilibrate=0.05, s_max=0.1, lammps={"tc_over_tau": 5e-3},
+                observables=["vacf"])
+    tr = run(sc)
+    assert tr.pos is None and tr.vel.shape == (sc.n_samples, sc.n_tracers, sc.dim)
+    assert tr.monitors == {}
+
+
 def test_run_replicas_differ_and_repeat():
     sc = _scene(s_equilibrate=0.05, s_max=0.1, lammps={"tc_over_tau": 5e-3})
     a, b, c = run(sc, replica=0), run(sc, replica=1), run(sc, replica=0)

@@ -74,6 +74,8 @@ def test_self_tracers_default_to_all():
     ({"lammps": {"stiffness": 1.0}}, "lammps.stiffness"),
     ({"edmd": {"tc_model": -1.0}}, "edmd.tc_model"),
     ({"observables": ["msd", "stress"]}, "observables"),
+    ({"observables": ["cooling", "homogeneity"]}, "observables"),  # D* needs msd or vacf
+    ({"sample_interval": 1e-308}, "sample_interval"),  # found by the fuzz test: overflowed
 ])
 def test_rejects_with_field_name(changes, field):
     with pytest.raises(SceneError) as exc:
@@ -137,3 +139,9 @@ def test_warns_beyond_instability_length():
         warnings.simplefilter("always")
         Scene.from_dict({**BASE, "n_particles": 500}, warn=True)
     assert not [x for x in w if issubclass(x.category, SceneWarning)]
+
+
+def test_observables_are_a_set_in_canonical_order():
+    a = make(observables=["vacf", "msd", "msd"])
+    assert a.observables == ("msd", "vacf")
+    assert a.key() == make(observables=["msd", "vacf"]).key()

@@ -126,10 +126,15 @@ class DiffusionAnalysis:
     # ------------------------------------------------------------------ run
     def run(self) -> DiffusionAnalysis:
         m = self.n_frames
-        d = self.trajectories[0].scene.dim
-        q = [tr.reduced_positions()[:m] for tr in self.trajectories]
-        v = [tr.reduced_velocities()[:m] for tr in self.trajectories]
-        n_tr = sum(x.shape[1] for x in q)
+        scene = self.trajectories[0].scene
+        d = scene.dim
+        # Only what the Scene observes is computed: the MSD and Einstein D* for "msd",
+        # C_vv*, omega1, phi and the Green-Kubo D* for "vacf", zeta* for "cooling".
+        q = [tr.reduced_positions()[:m] for tr in self.trajectories] \
+            if "msd" in scene.observables else None
+        v = [tr.reduced_velocities()[:m] for tr in self.trajectories] \
+            if "vacf" in scene.observables else None
+        n_tr = self.trajectories[0].n_tracers * len(self.trajectories)
         if len(self.trajectories) >= MIN_REPLICA_BLOCKS:
             kind, blocks = "replicas", self._replica_blocks(q, v)
         elif n_tr >= self.n_blocks:
@@ -137,28 +142,36 @@ class DiffusionAnalysis:
         else:
             # Few tracers: time blocks, as many as keep each block >= 30/omega1 long (the
             # MSD fit needs lags from 5/omega1 to a third of the block), at least 2.
-            acf = np.concatenate([autocorrelation(x) for x in v], axis=1).mean(1)
-            w0 = _fit_omega1(np.arange(m) * self.ds, acf / acf[0])
+            if v is not None:
+                acf = np.concatenate([autocorrelation(x) for x in v], axis=1).mean(1)
+                w0 = _fit_omega1(np.arange(m) * self.ds, acf / acf[0])
+            else:
+                w0 = _omega1_theory(scene)
             nb = self.n_blocks
             if math.isfinite(w0) and w0 > 0:
                 nb = int(min(self.n_blocks, max(2, (m * self.ds * w0) // 30)))
             kind, blocks = "time", self._time_blocks(q, v, nb)
         nb = len(blocks)
-        lags = min(b[0].shape[0] for b in blocks)
-        msd_b = np.array([b[0][:lags] for b in blocks])      # (B, lags)
-        acf_b = np.array([b[1][:lags] for b in blocks])      # <v*(s).v*(0)>
-        v2_b = np.array([b[2] for b in blocks])              # <v*^2>
+        lags = min(b[3] for b in blocks)
         s = np.arange(lags) * self.ds
-        w = np.array([b[3] for b in blocks], dtype=float)    # tracer-samples per block
+        w = np.array([b[4] for b in blocks], dtype=float)    # tracer-samples per block
         w = w / w.sum()
+        r = self.results
+        r.s = s
+        sc: dict[str, Any] = {"D_einstein": None, "D_einstein_err": None,
+                              "D_green_kubo": None, "D_green_kubo_err": None,
+                              "phi_measured": None, "phi_measured_err": None,
+                              "omega1_fit": None, "omega1_fit_err": None}
 
-        msd_all = (w[:, None] * msd_b).sum(0)
-        acf_all = (w[:, None] * acf_b).sum(0)
-        v2_all = float((w * v2_b).sum())
-        cvv_all = acf_all / v2_all
-        phi = 2.0 * v2_all / d
-
-        omega1 = _fit_omega1(s, cvv_all)
+        if v is not None:
+            acf_b = np.array([b[1][:lags] for b in blocks])  # <v*(s).v*(0)>
+            v2_b = np.array([b[2] for b in blocks])          # <v*^2>
+            acf_all = (w[:, None] * acf_b).sum(0)
+            v2_all = float((w * v2_b).sum())
+            cvv_all = acf_all / v2_all
+            omega1 = _fit_omega1(s, cvv_all)
+        else:
+            omega1 = _omega1_theory(scene)  # only to place the fit window
         s_lo, s_hi, diffusive = self._fit_window(s, omega1)
         s_a, s_b = self.plateau if self.plateau is not None else (s_lo, s_hi)
         pl = (s >= s_a) & (s <= s_b)
@@ -180,63 +193,89 @@ class DiffusionAnalysis:
             out[1:] = np.cumsum(0.5 * (acf[1:] + acf[:-1])) * self.ds
             return out / d
 
-        D_e = einstein(msd_all)
-        gk_all = gk_curve(acf_all)
-        D_g = float(gk_all[pl].mean())
-        D_e_b = np.array([einstein(x) for x in msd_b])
-        gk_b = np.array([gk_curve(x) for x in acf_b])
-        phi_b = 2.0 * v2_b / d
-        cvv_b = acf_b / v2_b[:, None]
-        zeta, zeta_err = self._cooling_rate()
-        r = self.results
-        r.s, r.msd, r.msd_err = s, msd_all, _sem(msd_b)
-        r.cvv, r.cvv_err = cvv_all, _sem(cvv_b)
-        r.D_gk_s, r.D_gk_s_err = gk_all, _sem(gk_b)
-        omega1_b = np.array([_fit_omega1(s, c) for c in cvv_b])
-        r.scalars = {
-            "D_einstein": D_e, "D_einstein_err": float(_sem(D_e_b)),
-            "D_green_kubo": D_g, "D_green_kubo_err": float(_sem(gk_b[:, pl].mean(1))),
-            "phi_measured": phi, "phi_measured_err": float(_sem(phi_b)),
-            "omega1_fit": omega1, "omega1_fit_err": float(_sem(omega1_b)),
+        if q is not None:
+            msd_b = np.array([b[0][:lags] for b in blocks])  # (B, lags)
+            msd_all = (w[:, None] * msd_b).sum(0)
+            D_e_b = np.array([einstein(x) for x in msd_b])
+            r.msd, r.msd_err = msd_all, _sem(msd_b)
+            sc["D_einstein"], sc["D_einstein_err"] = einstein(msd_all), float(_sem(D_e_b))
+        if v is not None:
+            gk_all = gk_curve(acf_all)
+            gk_b = np.array([gk_curve(x) for x in acf_b])
+            phi_b = 2.0 * v2_b / d
+            cvv_b = acf_b / v2_b[:, None]
+            omega1_b = np.array([_fit_omega1(s, c) for c in cvv_b])
+            r.cvv, r.cvv_err = cvv_all, _sem(cvv_b)
+            r.D_gk_s, r.D_gk_s_err = gk_all, _sem(gk_b)
+            sc.update({
+                "D_green_kubo": float(gk_all[pl].mean()),
+                "D_green_kubo_err": float(_sem(gk_b[:, pl].mean(1))),
+                "phi_measured": 2.0 * v2_all / d, "phi_measured_err": float(_sem(phi_b)),
+                "omega1_fit": omega1, "omega1_fit_err": float(_sem(omega1_b)),
+            })
+        zeta, zeta_err = self._cooling_rate() if "cooling" in scene.observables \
+            else (None, None)
+        sc.update({
             "zeta_measured": zeta, "zeta_measured_err": zeta_err,
             "fit_range": [float(s_lo), float(s_hi)], "plateau": [float(s_a), float(s_b)],
             "n_blocks": nb, "block_kind": kind, "diffusive": bool(diffusive),
             "n_tracers": int(n_tr), "n_replicas": len(self.trajectories),
-        }
+            "observables": list(scene.observables),
+        })
+        r.scalars = sc
         return self
 
     # -------------------------------------------------------------- blocks
-    def _tracer_blocks(self, q: list[np.ndarray], v: list[np.ndarray]) -> list[tuple]:
-        per_tracer_msd = np.concatenate([msd(x) for x in q], axis=1)       # (M, n)
-        per_tracer_acf = np.concatenate([autocorrelation(x) for x in v], axis=1)
-        per_tracer_v2 = np.concatenate([(x**2).sum(-1).mean(0) for x in v])
-        m = per_tracer_msd.shape[0]
-        groups = np.array_split(np.arange(per_tracer_msd.shape[1]), self.n_blocks)
-        return [(per_tracer_msd[:, g].mean(1), per_tracer_acf[:, g].mean(1),
-                 float(per_tracer_v2[g].mean()), len(g) * m) for g in groups]
+    # Each block is (MSD, <v*(s).v*(0)>, <v*^2>, lags, tracer-samples); the MSD entry is
+    # None without positions, the velocity entries None without velocities.
+    @staticmethod
+    def _per_tracer(q: list[np.ndarray] | None, v: list[np.ndarray] | None,
+                    sl: slice = slice(None)) -> tuple[Any, Any, Any]:
+        ms = np.concatenate([msd(x[sl]) for x in q], axis=1) if q is not None else None
+        ac = np.concatenate([autocorrelation(x[sl]) for x in v], axis=1) \
+            if v is not None else None
+        v2 = np.concatenate([(x[sl] ** 2).sum(-1).mean(0) for x in v]) \
+            if v is not None else None
+        return ms, ac, v2
 
-    def _replica_blocks(self, q: list[np.ndarray], v: list[np.ndarray]) -> list[tuple]:
+    def _tracer_blocks(self, q: list[np.ndarray] | None,
+                       v: list[np.ndarray] | None) -> list[tuple]:
+        ms, ac, v2 = self._per_tracer(q, v)                 # (M, n) per tracer
+        m = self.n_frames
+        n = (ms if ms is not None else ac).shape[1]
+        groups = np.array_split(np.arange(n), self.n_blocks)
+        return [(ms[:, g].mean(1) if ms is not None else None,
+                 ac[:, g].mean(1) if ac is not None else None,
+                 float(v2[g].mean()) if v2 is not None else None, m, len(g) * m)
+                for g in groups]
+
+    def _replica_blocks(self, q: list[np.ndarray] | None,
+                        v: list[np.ndarray] | None) -> list[tuple]:
         out = []
-        for x, u in zip(q, v, strict=True):
-            out.append((msd(x).mean(1), autocorrelation(u).mean(1),
-                        float((u**2).sum(-1).mean()), x.shape[0] * x.shape[1]))
+        for k in range(len(self.trajectories)):
+            ms, ac, v2 = self._per_tracer(None if q is None else [q[k]],
+                                          None if v is None else [v[k]])
+            n = (ms if ms is not None else ac).shape[1]
+            out.append((ms.mean(1) if ms is not None else None,
+                        ac.mean(1) if ac is not None else None,
+                        float(v2.mean()) if v2 is not None else None,
+                        self.n_frames, self.n_frames * n))
         return out
 
-    def _time_blocks(self, q: list[np.ndarray], v: list[np.ndarray],
+    def _time_blocks(self, q: list[np.ndarray] | None, v: list[np.ndarray] | None,
                      n_blocks: int) -> list[tuple]:
-        m = q[0].shape[0]
-        length = m // n_blocks
+        length = self.n_frames // n_blocks
         if length < 8:
             raise ValueError(
                 f"n_blocks: {n_blocks} time blocks of {length} samples are too short; "
                 "use more tracers, replicas or samples")
         out = []
         for k in range(n_blocks):
-            sl = slice(k * length, (k + 1) * length)
-            ms = np.concatenate([msd(x[sl]) for x in q], axis=1)
-            ac = np.concatenate([autocorrelation(x[sl]) for x in v], axis=1)
-            v2 = np.concatenate([(x[sl] ** 2).sum(-1).mean(0) for x in v])
-            out.append((ms.mean(1), ac.mean(1), float(v2.mean()), length * ms.shape[1]))
+            ms, ac, v2 = self._per_tracer(q, v, slice(k * length, (k + 1) * length))
+            n = (ms if ms is not None else ac).shape[1]
+            out.append((ms.mean(1) if ms is not None else None,
+                        ac.mean(1) if ac is not None else None,
+                        float(v2.mean()) if v2 is not None else None, length, length * n))
         return out
 
     # -------------------------------------------------------------- windows
@@ -269,6 +308,14 @@ class DiffusionAnalysis:
                     fits.append(-np.polyfit(tr.s[p], tr.lnT_cooled[p], 1)[0])
         fits = np.array(fits)
         return _mean_err(fits) if len(fits) >= 2 else (float(fits[0]), math.nan)
+
+
+def _omega1_theory(scene: Any) -> float:
+    """omega1* of Eq. (4.6) for the Scene: places the fit window when C_vv* is not observed."""
+    from granlmp.theory import omega1_star
+
+    return float(omega1_star(scene.dim, scene.packing_fraction, scene.alpha, scene.alpha0,
+                             scene.mass_ratio, scene.size_ratio))
 
 
 def _fit_omega1(s: np.ndarray, cvv: np.ndarray) -> float:

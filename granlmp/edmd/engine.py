@@ -102,9 +102,13 @@ class _Runner:
         self.checkpoint_interval = float(scene.edmd_setting("checkpoint_interval"))
         self.out: dict[str, np.ndarray] = {
             "t": np.zeros(m), "T": np.zeros(m), "lnT_cooled": np.zeros(m),
-            "collisions_per_particle": np.zeros(m), "pos": np.zeros((m, nt, d)),
-            "vel": np.zeros((m, nt, d)),
+            "collisions_per_particle": np.zeros(m),
         }
+        # Tracer positions for the MSD, velocities for the VACF: only what is observed.
+        if "msd" in scene.observables:
+            self.out["pos"] = np.zeros((m, nt, d))
+        if "vacf" in scene.observables:
+            self.out["vel"] = np.zeros((m, nt, d))
         if self.monitor_on:
             self.out["transverse_ratio"] = np.zeros(m)
             self.out["structure_factor_kmin"] = np.zeros(m)
@@ -253,8 +257,10 @@ class _Runner:
         o["lnT_cooled"][k] = math.log(T) + (float(sysm.accum_log) - self.prog["accum0"])
         o["collisions_per_particle"][k] = 2.0 * (int(sysm.collisions) - self.prog["coll0"]) \
             / self.n_total
-        o["pos"][k] = sysm.tracer_positions(self.tracers)
-        o["vel"][k] = sysm.tracer_velocities(self.tracers)
+        if "pos" in o:
+            o["pos"][k] = sysm.tracer_positions(self.tracers)
+        if "vel" in o:
+            o["vel"][k] = sysm.tracer_velocities(self.tracers)
         if self.monitor_on:
             mon = sysm.monitors()
             o["transverse_ratio"][k] = mon["transverse_ratio"]
@@ -291,8 +297,9 @@ class _Runner:
         }
         return Trajectory(scene=sc, engine="edmd", s=self.grid.copy(), t=o["t"], T=o["T"],
                           lnT_cooled=o["lnT_cooled"],
-                          collisions_per_particle=o["collisions_per_particle"], pos=o["pos"],
-                          vel=o["vel"], replica=self.replica, monitors=monitors, meta=meta)
+                          collisions_per_particle=o["collisions_per_particle"],
+                          pos=o.get("pos"), vel=o.get("vel"), replica=self.replica,
+                          monitors=monitors, meta=meta)
 
 
 def run(scene: Scene, replica: int = 0, progress: bool = False,

@@ -92,8 +92,8 @@ def read_checkpoint(path: Path, scene: Scene, replica: int) -> dict[str, Any] | 
     m = int(header.get("n_samples", -1))
     want = {"x": (n, 3), "v": (n, 3), "f": (n, 3), "image": (n, 3), "type": (n,)}
     bad = [k for k, shp in want.items() if k not in atoms or atoms[k].shape != shp]
-    want_s = {k: (m,) for k in Sampler.KEYS if k not in ("pos", "vel")}
-    want_s.update(pos=(m, nt, d), vel=(m, nt, d))
+    want_s = {k: (m, nt, d) if k in Sampler.TRACER_KEYS else (m,)
+              for k in Sampler.keys_for(scene)}
     bad += [k for k, shp in want_s.items() if k not in samples or samples[k].shape != shp]
     if bad or not (0 <= m <= scene.n_samples):
         _ignore(path, f"arrays {bad} have the wrong shape" if bad else

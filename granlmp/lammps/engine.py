@@ -484,17 +484,25 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
     monitor_on = "homogeneity" in sc.observables
     no_monitor = {"transverse_ratio": math.nan, "structure_factor_kmin": math.nan}
 
+    need_x = monitor_on or sampler.records("pos")
+
     def sample() -> None:
-        x, v = atoms.x()[:, :d], atoms.v()[:, :d]
-        xu = x + atoms.image()[:, :d] * L
+        # positions of all atoms are gathered only for the MSD or the monitors
+        v = atoms.v()[:, :d]
+        x = atoms.x()[:, :d] if need_x else None
         # the Fourier modes of all atoms are only paid for when the Scene asks for them
         mon = homogeneity_monitors(x, v, m, L) if monitor_on else no_monitor
         T_ = temperature(v)
         s_ = s_now() - state["s_zero"]
         coll = (contacts_integral() - state["c_zero"]) / (tc_count * ds.n_total)
         t_ = state["step"] * ds.dt - state["t_zero"]
+        tracer: dict[str, np.ndarray] = {}
+        if sampler.records("pos"):
+            tracer["pos"] = x[tracer_rows] + atoms.image()[tracer_rows, :d] * L
+        if sampler.records("vel"):
+            tracer["vel"] = v[tracer_rows].copy()
         sampler.add(s=s_, t=t_, T=T_, lnT_cooled=math.log(T_) + state["ln_scale"], coll=coll,
-                    pos=xu[tracer_rows].copy(), vel=v[tracer_rows].copy(), **mon)
+                    **tracer, **mon)
 
     bar = None
     if progress and world.root:

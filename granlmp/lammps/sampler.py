@@ -15,15 +15,28 @@ class Sampler:
 
     KEYS = ("s", "t", "T", "lnT_cooled", "coll", "pos", "vel", "transverse_ratio",
             "structure_factor_kmin")
+    # Tracer arrays and the observable that needs each: not recorded when not observed.
+    TRACER_KEYS = {"pos": "msd", "vel": "vacf"}
+
+    @classmethod
+    def keys_for(cls, scene: Scene) -> tuple[str, ...]:
+        """The keys a run of ``scene`` records."""
+        return tuple(k for k in cls.KEYS
+                     if k not in cls.TRACER_KEYS or cls.TRACER_KEYS[k] in scene.observables)
 
     def __init__(self, scene: Scene, replica: int):
         self.scene = scene
         self.replica = replica
-        self.rows: dict[str, list[Any]] = {k: [] for k in self.KEYS}
+        self.keys = self.keys_for(scene)
+        self.rows: dict[str, list[Any]] = {k: [] for k in self.keys}
+
+    def records(self, key: str) -> bool:
+        return key in self.rows
 
     def add(self, **kw: Any) -> None:
         for k, v in kw.items():
-            self.rows[k].append(v)
+            if k in self.rows:
+                self.rows[k].append(v)
 
     @property
     def n(self) -> int:
@@ -31,14 +44,15 @@ class Sampler:
 
     def arrays(self) -> dict[str, np.ndarray]:
         d, nt = self.scene.dim, self.scene.n_tracers
-        out = {k: np.asarray(self.rows[k], dtype=float) for k in self.KEYS
-               if k not in ("pos", "vel")}
-        for k in ("pos", "vel"):
-            out[k] = np.asarray(self.rows[k], dtype=float).reshape(-1, nt, d)
+        out = {k: np.asarray(self.rows[k], dtype=float) for k in self.keys
+               if k not in self.TRACER_KEYS}
+        for k in self.TRACER_KEYS:
+            if k in self.rows:
+                out[k] = np.asarray(self.rows[k], dtype=float).reshape(-1, nt, d)
         return out
 
     def load(self, arrays: dict[str, np.ndarray]) -> None:
-        for k in self.KEYS:
+        for k in self.keys:
             self.rows[k] = [np.array(a) if np.ndim(a) else float(a) for a in arrays[k]]
 
     def trajectory(self, meta: dict[str, Any]) -> Trajectory:
@@ -48,5 +62,6 @@ class Sampler:
                if a[k].size and not np.all(np.isnan(a[k]))}
         return Trajectory(scene=self.scene, engine="lammps", s=a["s"], t=a["t"], T=a["T"],
                           lnT_cooled=a["lnT_cooled"], collisions_per_particle=a["coll"],
-                          pos=a["pos"], vel=a["vel"], replica=self.replica, monitors=mon,
+                          pos=a.get("pos"), vel=a.get("vel"), replica=self.replica,
+                          monitors=mon,
                           meta=meta)

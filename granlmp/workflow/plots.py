@@ -46,9 +46,14 @@ def plot_observables(results: dict[str, Results], theory: dict[str, Any], out_di
         ("D_s", "D*(s) (Green-Kubo, Eq. 3.20)", "D_gk_s", "D_gk_s_err", False),
     ]
     for key, ylabel, attr, err_attr, logy in specs:
+        # a curve whose observable the Scene leaves out was not computed: no figure
+        if not any(getattr(r, attr).size for r in results.values()):
+            continue
         fig, ax = plt.subplots(figsize=(5.5, 4))
         for engine, r in results.items():
             y, e = getattr(r, attr), getattr(r, err_attr)
+            if not y.size:
+                continue
             ax.plot(r.s, y, label=engine)
             ax.fill_between(r.s, y - e, y + e, alpha=0.3)
         ax.plot(s_th, curves[key], "k--", label="theory (first cumulant)")

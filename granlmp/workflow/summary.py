@@ -68,8 +68,8 @@ def summarize(trajectories: list[Trajectory], engine: str,
     if th.get("zeta_a2") is not None:
         out["zeta_theory_a2"] = th["zeta_a2"]
     out["omega1_theory"] = th["omega1"]
-    for name in ("D_einstein", "D_green_kubo"):
-        out[f"{name}_over_theory"] = out[name] / th["D"]
+    for name in ("D_einstein", "D_green_kubo"):  # None when its observable is left out
+        out[f"{name}_over_theory"] = out[name] / th["D"] if out[name] is not None else None
     cpp = [float(t.collisions_per_particle[-1]) for t in trajectories]
     out["collisions_per_particle"] = float(np.mean(cpp))
     out["wall_s"] = float(sum(t.meta.get("wall_s", 0.0) for t in trajectories))
