@@ -65,3 +65,9 @@ def test_console_script_runs_without_traceback(tmp_path):
                        capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and "cannot read" in r.stderr
+
+
+def test_python_dash_m_granlmp():
+    r = subprocess.run([sys.executable, "-m", "granlmp", "--version"], capture_output=True,
+                       text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip(), r.stderr
