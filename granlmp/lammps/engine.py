@@ -47,10 +47,12 @@ from granlmp.io import checkpoint_path
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
 
+from .atoms import Atoms
 from .checkpoint import LammpsCheckpointWarning, read_checkpoint, write_checkpoint
 from .errors import LammpsRunError, LammpsUnavailable
 from .inputs import Design, design, render_input, setup_part
 from .loader import lammps_version, load_lammps, new_lammps
+from .meta import finish_meta
 from .parallel import DeferredSignals, World, world_comm
 from .sampler import Sampler as _Sampler
 
@@ -156,48 +158,6 @@ def _finished(scene: Scene, replica: int, ck: dict[str, Any]) -> Trajectory:
     return sampler.trajectory(meta)
 
 
-class _Atoms:
-    """All atoms in id order, gathered over the ranks (every method is collective)."""
-
-    def __init__(self, lmp: Any):
-        self.lmp = lmp
-        self.n = int(lmp.get_natoms())
-
-    def gather(self, name: str, dtype: int, count: int) -> np.ndarray:
-        a = np.ctypeslib.as_array(self.lmp.gather_atoms(name, dtype, count))
-        return a.reshape(self.n, count) if count > 1 else a
-
-    def x(self) -> np.ndarray:
-        return self.gather("x", 1, 3)
-
-    def v(self) -> np.ndarray:
-        return self.gather("v", 1, 3)
-
-    def image(self) -> np.ndarray:
-        return self.gather("image", 0, 3)  # unpacked image flags
-
-    def scale_velocities(self, f: float) -> None:
-        """v *= f for the atoms this rank owns (same f on every rank)."""
-        nlocal = int(self.lmp.extract_global("nlocal"))
-        if nlocal > 0:  # a rank may own no atom
-            v = self.lmp.numpy.extract_atom("v")
-            v[:nlocal] *= f
-
-    def scatter(self, name: str, a: np.ndarray) -> None:
-        """Set a per-atom (N, 3) array by atom id (float64, or int32 for 'image')."""
-        dtype, t = (0, np.int32) if name == "image" else (1, np.float64)
-        self.lmp.scatter_atoms(name, dtype, 3, np.ctypeslib.as_ctypes(
-            np.ascontiguousarray(a, dtype=t).ravel()))
-
-    def restore(self, x: np.ndarray, v: np.ndarray, image: np.ndarray) -> None:
-        """Set positions, velocities and image flags by atom id, then migrate the atoms."""
-        self.scatter("x", x)
-        self.scatter("v", v)
-        self.scatter("image", image)
-        # remap into the box (updating image flags) and send every atom to its owner
-        self.lmp.command("displace_atoms all move 0 0 0 units box")
-
-
 def _run(ds: Design, progress: bool, world: World, path: Path | None,
          resume: dict[str, Any] | None) -> Trajectory:
     sc = ds.scene
@@ -234,7 +194,7 @@ def _run(ds: Design, progress: bool, world: World, path: Path | None,
         state: dict[str, Any] = {}
 
         def fail(msg: str, reason: str) -> LammpsRunError:
-            meta.update(_finish_meta(counters, state, wall0, cpu0, ds, None))
+            meta.update(finish_meta(counters, state, wall0, cpu0, ds, None))
             meta["stopped"] = {"reason": reason, "message": msg}
             return LammpsRunError(msg, partial=sampler.trajectory(meta), reason=reason)
 
@@ -261,7 +221,7 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
     L = ds.box_length
     overlap_max = float(sc.lammps_setting("overlap_max"))
     sigma_min = min(p.sigma for p in ds.active_pairs)
-    atoms = _Atoms(lmp)
+    atoms = Atoms(lmp)
     typ = atoms.gather("type", 0, 1).copy()
     m = atoms.gather("rmass", 1, 1).copy()
     ids = np.arange(1, atoms.n + 1)
@@ -423,7 +383,7 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         if n_fix_samples(ds.ncontact) > 0 and state["step"] % ds.ncontact == 0:
             state["c_last"] = float(lmp.extract_compute("ncons", 0, 0))
         state["checkpoints"] = int(state.get("checkpoints", 0)) + 1
-        fm = _finish_meta(counters, state, wall0, cpu0, ds, None)
+        fm = finish_meta(counters, state, wall0, cpu0, ds, None)
         st = dict(state)
         st["wall_prev"], st["cpu_prev"] = fm["wall_s"], fm["cpu_s"]
         st["cpu_all_prev"] = (float(state.get("cpu_all_prev", 0.0))
@@ -542,44 +502,5 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         out = Path("runs") / "lammps" / f"{sc.key()}_r{ds.replica}" / "final.data"
         lmp.command(f"write_data {out}")
     save("complete")
-    meta.update(_finish_meta(counters, state, wall0, cpu0, ds, world))
+    meta.update(finish_meta(counters, state, wall0, cpu0, ds, world))
     return sampler.trajectory(meta)
-
-
-def _finish_meta(counters: dict[str, int], state: dict[str, Any], wall0: float,
-                 cpu0: float, ds: Design, world: World | None) -> dict[str, Any]:
-    wall = time.perf_counter() - wall0 + float(state.get("wall_prev", 0.0))
-    cpu = time.process_time() - cpu0 + float(state.get("cpu_prev", 0.0))
-    fext = state.get("max_fext", 0.0)
-    sigma_min = min(p.sigma for p in ds.active_pairs)
-    loop = float(state.get("loop_wall", 0.0))
-    out = {
-        "wall_s": wall, "cpu_s": cpu,
-        "counters": dict(counters),
-        "steps_per_s": counters["steps"] / wall if wall > 0 else float("nan"),
-        # time inside LAMMPS 'run' commands only (no setup, gathers, sampling)
-        "loop_wall_s": loop, "loop_cpu_s": float(state.get("loop_cpu", 0.0)),
-        "loop_steps_per_s": counters["steps"] / loop if loop > 0 else float("nan"),
-        "steps_equilibrate": state.get("step_zero"),
-        "t_equilibrate": state.get("t_zero"),
-        "max_force_component": fext,
-        "max_overlap": fext / ds.kn_min,
-        "max_overlap_fraction": fext / ds.kn_min / sigma_min,
-        "max_overlap_method": ("largest |F_a| (fix ave/histo of fx fy fz every nevery steps) / "
-                               "k_n of the softest pair. For one contact along an axis an upper "
-                               "bound: the damping force adds to k_n xi before the peak "
-                               "(max F / k_n xi_max = 1.002, 1.026, 1.10 at alpha = 0.9, "
-                               "0.7, 0.5); up to sqrt(d) low for a contact off the axes"),
-        "collisions_method": ("contact counting: compute contact/atom every ncontact steps, "
-                              "collisions = integral of contacts dt / tc_discrete (the "
-                              "phase-averaged duration of a Verlet contact of the "
-                              "fluid-fluid pair, used for all pairs)"),
-        "temperature_definition": "T = sum_fluid m v^2/(d N_fluid) (no momentum dof removed)",
-        "collisions_per_s_enskog": ds.omega_e / (math.sqrt(2.0) / ds.ell),
-        "checkpoints_written": int(state.get("checkpoints", 0)),
-    }
-    if world is not None:  # collective: only on the successful path
-        out["cpu_s_all_ranks"] = (world.sum(time.process_time() - cpu0)
-                                  + float(state.get("cpu_all_prev", 0.0)))
-        out["loop_cpu_s_all_ranks"] = world.sum(float(state.get("loop_cpu", 0.0)))
-    return out
