@@ -66,3 +66,20 @@ def test_force_reruns(tmp_path, fake_engine):
     wr.run_scene(scene(), "edmd", tmp_path, force=True, progress=False, plots=True)
     assert len(fake_engine) == 4
     assert (tmp_path / "edmd_msd.png").exists()
+
+
+def test_compare_two_engines_table_and_cache(tmp_path, fake_engine):
+    from granlmp.workflow.compare import compare_scene
+
+    table, text = compare_scene(scene(), tmp_path, ["edmd", "lammps"], progress=False)
+    assert sorted(set(fake_engine)) == [("edmd", 0), ("edmd", 1), ("lammps", 0), ("lammps", 1)]
+    for label in ("D* Einstein", "D* Green-Kubo", "homogeneous"):
+        assert f"| {label} |" in text
+    # same synthetic trajectories for both "engines": no difference at all
+    assert table["D_einstein_difference_sigma"] == pytest.approx(0.0, abs=1e-12)
+    assert all((tmp_path / p).exists() for p in table["plots"])
+    # a second comparison reuses both results (and re-reads the trajectories for the plots)
+    n = len(fake_engine)
+    table2, _ = compare_scene(scene(), tmp_path, ["edmd", "lammps"], progress=False)
+    assert len(fake_engine) == n
+    assert table2["engines"]["lammps"]["D_einstein"] == table["engines"]["lammps"]["D_einstein"]

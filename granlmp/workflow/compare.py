@@ -22,6 +22,13 @@ def difference_sigma(a: dict[str, Any], b: dict[str, Any], key: str) -> float | 
     return (b[key] - a[key]) / comb if comb > 0 else None
 
 
+def _homogeneous(res: dict[str, Any]) -> str:
+    h = res.get("homogeneity", {})
+    if h.get("homogeneous", True):
+        return "yes"
+    return "no (" + ", ".join(h.get("flags", [])) + ")"
+
+
 def compare_scene(scene: Scene, out: Path, engines: list[str], force: bool = False,
                   progress: bool = True) -> tuple[dict[str, Any], str]:
     results, analyses = {}, {}
@@ -56,6 +63,8 @@ def compare_scene(scene: Scene, out: Path, engines: list[str], force: bool = Fal
     row("omega1*", [pm(results[e]["omega1_fit"], results[e].get("omega1_fit_err"))
                     for e in engines], pm(first["omega1_theory"], None))
     row("cpu s", [f"{results[e]['cpu_s']:.3g}" for e in engines], "-")
+    # D* of either engine means what the theory means only in a homogeneous window
+    row("homogeneous", [_homogeneous(results[e]) for e in engines], "assumed")
     table: dict[str, Any] = {"engines": results, "plots": plots}
     if len(engines) == 2:
         a, b = results[engines[0]], results[engines[1]]
