@@ -39,6 +39,7 @@ from granlmp.edmd import _core  # noqa: E402
 from granlmp.edmd.initial import initial_configuration  # noqa: E402
 from granlmp.theory import chi as contact_chi  # noqa: E402
 from granlmp.theory import enskog_frequency  # noqa: E402
+from granlmp.theory.contact import ETA_MAX  # noqa: E402
 
 
 def make_system(dim: int, n: int, phi: float, alpha: float, seed: int = 1,
@@ -171,15 +172,19 @@ def main(argv: list[str] | None = None) -> int:
         if not 0 < a <= 1:
             ap.error("--alpha must be in (0, 1]")
     for p in phis:
-        if not 0 < p < 0.7:
-            ap.error("--phi must be in (0, 0.7)")
+        if not 0 < p < max(ETA_MAX.values()):
+            ap.error(f"--phi must be in (0, {max(ETA_MAX.values())})")
+        for dim in (args.dim or []):  # asked for explicitly: no silent skip
+            if p >= ETA_MAX[dim]:
+                ap.error(f"--phi {p} is beyond freezing for --dim {dim} (must be < "
+                         f"{ETA_MAX[dim]})")
     if args.collisions is not None and args.collisions <= 0:
         ap.error("--collisions must be > 0")
     if not args.json:
         print(f"{'d':>2} {'N':>8} {'phi':>5} {'alpha':>5} {'coll/cpu_s':>11} "
               f"{'ev/coll':>7} {'B/part':>7}")
     for dim, n, phi, alpha in itertools.product(dims, ns, phis, alphas):
-        if dim == 3 and phi > 0.494:
+        if phi >= ETA_MAX[dim]:  # only with the default dims: both were not asked for
             continue
         r = bench_one(dim, n, phi, alpha, args.collisions, args.cell_factor)
         if args.smallenburg is not None and dim == 3:
