@@ -149,8 +149,9 @@ class Trajectory:
         of what was not sampled are left out).
 
         MDAnalysis reads it with ``mda.Universe(path, format="LAMMPSDUMP",
-        lammps_coordinate_convention="unwrapped")``; the TIMESTEP field is the sample
-        index and the time between frames is ``sample_interval`` in s. In 2D, zu = vz = 0.
+        lammps_coordinate_convention="unwrapped", dt=scene.sample_interval)``: the TIMESTEP
+        field is the sample index, so with that ``dt`` the frame time is s. In 2D,
+        zu = vz = 0.
         """
         L = self.scene.box_length
         d = self.scene.dim
