@@ -8,7 +8,6 @@ exactly one JSON object to stdout.
 from __future__ import annotations
 
 import argparse
-import json
 import signal
 import sys
 import warnings
@@ -16,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from granlmp import __version__
-from granlmp.io import json_default
+from granlmp.io import strict_json
 from granlmp.scene import Scene, SceneError, SceneWarning
 
 EXAMPLE_SCENE = """\
@@ -55,7 +54,7 @@ def _emit(obj: Any, as_json: bool, text: str) -> None:
     if mpi_rank() != 0:  # under mpirun, one report
         return
     if as_json:
-        print(json.dumps(obj, indent=2, default=json_default))
+        print(strict_json(obj))
     else:
         print(text)
 
@@ -187,7 +186,7 @@ def cmd_lammps(a: argparse.Namespace) -> int:
     for r in res.get("pairs", []):
         rows.append((r.get("pair", "?"), f"target {r['target']:.5f}  measured "
                      f"{r['measured']:.5f}  error {r['measured'] - r['target']:+.2e}"))
-    _emit(res, a.json, _table(rows) if rows else json.dumps(res, indent=2))
+    _emit(res, a.json, _table(rows) if rows else strict_json(res))
     return 0
 
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import math
 import os
 import tempfile
 from collections.abc import Callable
@@ -67,3 +69,20 @@ def json_default(obj: Any) -> Any:
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     raise TypeError(f"not JSON serialisable: {type(obj)}")
+
+
+def _finite_tree(obj: Any) -> Any:
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: _finite_tree(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_finite_tree(v) for v in obj]
+    return obj
+
+
+def strict_json(obj: Any, indent: int | None = 2) -> str:
+    """JSON that any parser reads: numpy values converted, NaN and infinities as null
+    (Python's json would write the non-standard NaN / Infinity tokens)."""
+    tree = json.loads(json.dumps(obj, default=json_default))
+    return json.dumps(_finite_tree(tree), indent=indent, allow_nan=False)

@@ -39,6 +39,19 @@ def test_theory_json_keys(capsys):
         assert key in out
 
 
+def test_theory_json_is_strict_where_the_theory_breaks_down(capsys):
+    # m0/m = 100, alpha0 = 0.8: the second Sonine order and the finite-element D* are NaN
+    with pytest.warns(RuntimeWarning):
+        assert main(["theory", "--dim", "3", "--eta", "0.1", "--alpha", "0.9", "--alpha0",
+                     "0.8", "--mass-ratio", "100", "--json"]) == 0
+
+    def no_constants(name):
+        raise AssertionError(f"non-standard JSON token {name}")
+
+    out = json.loads(capsys.readouterr().out, parse_constant=no_constants)
+    assert out["D_fe"] is None and out["D_sonine2"] is None and out["D"] > 1000
+
+
 def test_theory_bad_value_names_parameter(capsys):
     assert main(["theory", "--dim", "3", "--eta", "0.1", "--alpha", "1.5"]) == 2
     err = capsys.readouterr().err

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -182,3 +184,19 @@ def test_fe_heavy_impurity_is_brownian(dim):
     # and the first Sonine approximation becomes exact.
     ratio = D_fe(dim, 0.1, 1.0, 1.0, 1e3, 1.0) / D_star(dim, 0.1, 1.0, 1.0, 1e3, 1.0)
     assert ratio == pytest.approx(1.0, rel=1e-5)
+
+
+def test_no_number_where_the_theory_breaks_down():
+    """A heavy impurity much hotter than the fluid (m0/m = 100, alpha0 = 0.8: phi = 13.5,
+    omega1* = 0.002): the first-order D* is ~3400, the second Sonine order comes out
+    negative and the finite-element D* keeps growing with the speed cut-off (1.08e4, 1.11e4,
+    1.27e4 at 7, 10, 14 sqrt(phi)). The table says NaN, with warnings, instead of numbers."""
+    args = (3, 0.1, 0.9, 0.8, 100.0, 1.0)
+    with pytest.warns(RuntimeWarning, match="speed cut-off"):
+        assert math.isnan(D_fe(*args))
+    with pytest.warns(RuntimeWarning):
+        t = theory_table(*args)
+    assert math.isnan(t["D_sonine2"]) and math.isnan(t["D_fe"]) and math.isnan(t["D_enskog"])
+    assert t["D"] > 1000  # Eq. 4.7 itself is finite, only huge
+    # an ordinary state is not touched by the cut-off check (same value as a fixed grid)
+    assert D_fe(3, 0.1, 0.9) == pytest.approx(D_fe(3, 0.1, 0.9, c_max=7.0 * 1.5**2), rel=1e-6)

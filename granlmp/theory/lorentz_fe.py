@@ -26,7 +26,10 @@ from numpy.polynomial.legendre import leggauss
 
 from .hcs import solid_angle
 
-__all__ = ["D_fe"]
+__all__ = ["D_fe", "CUTOFF_RTOL"]
+
+#: Relative change of D* between two speed cut-offs below which D_fe accepts it.
+CUTOFF_RTOL = 1e-4
 
 
 def _fe_system(
@@ -132,21 +135,43 @@ def D_fe(
     (dc = c_max/n_el) is removed by Richardson extrapolation of two grids,
     D = (4 D(n_el) - D(n_el/2))/3; the result is converged to ~1e-6 relative
     (checked against n_el, n_mu, n_w, c_max doubling).  ~0.2 s.
+
+    With the default ``c_max`` (7 widths sqrt(phi) of the impurity Maxwellian) the cut-off
+    is checked: the solve is repeated on 1.5 and, if needed, 2.25 times the range. When
+    the last two still differ by more than ``CUTOFF_RTOL`` the solution's high-speed tail
+    (the cooling term against a weak collisional relaxation, e.g. a heavy impurity much
+    hotter than the fluid) carries D*; it may not exist, and NaN is returned with a
+    RuntimeWarning rather than a cut-off dependent number.
     """
     from .sonine import _setup
 
     phi, hh, nu0, zeta, a2f, a2i = _setup(
         dim, eta, alpha, alpha0, mass_ratio, size_ratio, a2_correction
     )
-    if c_max is None:
-        # The impurity's Maxwellian has width sqrt(phi): a heavy impurity (phi << 1) on a
-        # grid of width 7 would sit in the first element or two.
-        c_max = 7.0 * math.sqrt(phi)
-
-    def solve(ne: int) -> float:
-        M, b, mom = _fe_system(dim, phi, hh, nu0, zeta, ne, c_max, n_mu, n_w, a2f, a2i)
+    def solve(ne: int, cm: float) -> float:
+        M, b, mom = _fe_system(dim, phi, hh, nu0, zeta, ne, cm, n_mu, n_w, a2f, a2i)
         a = np.linalg.solve(M, b)
         return float(-(mom @ a) / dim)
 
-    d1, d2 = solve(n_el), solve(n_el // 2)
-    return (4.0 * d1 - d2) / 3.0
+    def extrapolated(cm: float) -> float:
+        return (4.0 * solve(n_el, cm) - solve(n_el // 2, cm)) / 3.0
+
+    if c_max is not None:
+        return extrapolated(c_max)
+    # The impurity's Maxwellian has width sqrt(phi): a heavy impurity (phi << 1) on a
+    # grid of width 7 would sit in the first element or two.
+    cm = 7.0 * math.sqrt(phi)
+    d = extrapolated(cm)
+    for _ in range(2):
+        cm *= 1.5
+        d_wide = extrapolated(cm)
+        if abs(d_wide - d) <= CUTOFF_RTOL * abs(d_wide):
+            return d_wide
+        d = d_wide
+    import warnings
+
+    warnings.warn(f"D_fe: Eq. 4.22 is not converged in the speed cut-off (D* {d:.4g} still "
+                  f"changes by more than {CUTOFF_RTOL:g} when the cut-off grows from "
+                  f"{cm / 1.5:.3g} to {cm:.3g}): its high-speed tail carries D*, which may "
+                  "not exist; returning NaN", RuntimeWarning, stacklevel=2)
+    return math.nan

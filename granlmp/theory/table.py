@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import math
+import warnings
+
 from .contact import chi, chi0
 from .hcs import (
     D_star_self,
@@ -43,12 +46,15 @@ def theory_table(
     ``zeta0``             impurity cooling rate, corrected Eq. (3.17a) (= zeta at phi)
     ``omega1``            first cumulant, Eq. (4.6)
     ``D``                 first Sonine / first cumulant D*, Eq. (4.7)
-    ``D_sonine2``         second Sonine approximation (Maxwellian reference)
-    ``D_sonine2_a2``      second Sonine with the fluid a2 correction
+    ``D_sonine2``         second Sonine approximation (Maxwellian reference); NaN, with
+                          a RuntimeWarning, where it comes out <= 0
+    ``D_sonine2_a2``      second Sonine with the fluid a2 correction (NaN likewise)
     ``D_enskog``          converged Sonine solution of Eq. (4.22), or ``D_fe`` where
                           the Sonine series does not converge (as :func:`D_enskog`,
                           which also warns; the table does not)
-    ``D_fe``              finite-element solution of Eq. (4.22) (Maxwellian reference)
+    ``D_fe``              finite-element solution of Eq. (4.22) (Maxwellian reference);
+                          NaN, with a RuntimeWarning, where it does not converge in the
+                          speed cut-off (D* carried by the high-speed tail)
     ``D_self``            Eq. (5.1) (only when the impurity is mechanically equal)
 
     Validates arguments (ValueError naming the parameter and its allowed range).
@@ -76,6 +82,14 @@ def theory_table(
     tab = D_sonine_table(*args, max_order=MAX_ORDER)
     out["D_sonine2"] = float(tab[1])
     out["D_sonine2_a2"] = D_sonine(*args, order=2, a2_correction=True)
+    for key in ("D_sonine2", "D_sonine2_a2"):
+        # A negative D* is no prediction: the truncated expansion has broken down there
+        # (e.g. omega1 -> 0, where the first-order D* diverges).
+        if not out[key] > 0:
+            warnings.warn(f"theory_table: {key} = {out[key]:.4g} <= 0, the second Sonine "
+                          "approximation has broken down here; reported as NaN",
+                          RuntimeWarning, stacklevel=2)
+            out[key] = math.nan
     out["D_fe"] = D_fe(*args)
     conv = converged_sonine(tab)
     out["D_enskog"] = out["D_fe"] if conv is None else conv

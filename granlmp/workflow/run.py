@@ -26,7 +26,7 @@ from typing import Any
 from granlmp import __version__
 from granlmp.analysis import DiffusionAnalysis, Results
 from granlmp.engines import run_engine
-from granlmp.io import atomic_write_text, json_default
+from granlmp.io import atomic_write_text, strict_json
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
 from granlmp.workflow.summary import ANALYSIS_VERSION, RESULT_KEYS, summarize
@@ -140,6 +140,6 @@ def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = 
                                         dim=scene.dim, prefix=f"{engine}_")
     res["cached"] = False
     if root:
-        text = json.dumps(res, indent=2, default=json_default)
+        text = strict_json(res)
         atomic_write_text(results_path(out, engine), text)
     return res, analysis.results

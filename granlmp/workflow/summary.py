@@ -60,9 +60,9 @@ def summarize(trajectories: list[Trajectory], engine: str,
                            "code_version": __version__, "analysis_version": ANALYSIS_VERSION}
     out.update({k: _finite(v) for k, v in r.scalars.items()})
     out["D_theory"] = th["D"]
-    out["D_theory_sonine2"] = th.get("D_sonine2")
+    out["D_theory_sonine2"] = _finite(th.get("D_sonine2"))
     if th.get("D_enskog") is not None:
-        out["D_theory_enskog"] = th["D_enskog"]
+        out["D_theory_enskog"] = _finite(th["D_enskog"])
     out["phi_theory"] = th["phi"]
     out["zeta_theory"] = th["zeta"]
     if th.get("zeta_a2") is not None:
