@@ -36,7 +36,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 from granlmp.edmd import _core  # noqa: E402
-from granlmp.edmd.initial import initial_configuration  # noqa: E402
+from granlmp.initial import initial_configuration  # noqa: E402
 from granlmp.theory import chi as contact_chi  # noqa: E402
 from granlmp.theory import enskog_frequency  # noqa: E402
 from granlmp.theory.contact import ETA_MAX  # noqa: E402

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 core = pytest.importorskip("granlmp.edmd._core")
-from granlmp.edmd.initial import initial_configuration  # noqa: E402
+from granlmp.initial import initial_configuration  # noqa: E402
 
 
 def two_body(dim, x1, v1, x2, v2, m2=1.0, d2=1.0, alpha=1.0, alpha0=None, box=12.0):

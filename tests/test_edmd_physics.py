@@ -15,7 +15,7 @@ import pytest
 core = pytest.importorskip("granlmp.edmd._core")
 from granlmp import Scene  # noqa: E402
 from granlmp.edmd import run  # noqa: E402
-from granlmp.edmd.initial import initial_configuration  # noqa: E402
+from granlmp.initial import initial_configuration  # noqa: E402
 from granlmp.theory import chi as contact_chi  # noqa: E402
 from granlmp.theory import (  # noqa: E402
     enskog_frequency,

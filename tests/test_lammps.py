@@ -177,6 +177,38 @@ def test_input_file_runs_with_lmp(tmp_path, kw):
     assert 0.5 < last[2] <= 1.0 + 1e-9 and last[3] > 0
 
 
+@pytest.mark.parametrize("kw", [
+    # N = 1100 at 0.45 is no cube: a simple cubic start had spacing 0.987 sigma (refused)
+    dict(dim=3, n_particles=1100, packing_fraction=0.45),
+    dict(dim=3, n_particles=700, packing_fraction=0.49),
+    dict(dim=2, n_particles=500, packing_fraction=0.65,
+         tracers=dict(kind="impurity", count=3, size_ratio=1.05)),
+])
+def test_dense_lattice_start_without_overlaps(kw):
+    from granlmp.lammps.inputs import render_input, setup_part
+    from granlmp.lammps.loader import new_lammps
+
+    sc = _scene(**kw)
+    ds = design(sc)
+    assert ds.placement == "lattice"
+    lmp = new_lammps(omp_threads=1)
+    try:
+        lmp.commands_string(setup_part(render_input(ds)))
+        n = int(lmp.get_natoms())
+        x = np.ctypeslib.as_array(lmp.gather_atoms("x", 1, 3)).reshape(n, 3)[:, :sc.dim]
+        typ = np.ctypeslib.as_array(lmp.gather_atoms("type", 0, 1))
+    finally:
+        lmp.close()
+    assert n == sc.n_particles + sc.n_impurities and (typ == 2).sum() == sc.n_impurities
+    L = sc.box_length
+    diam = np.where(typ == 2, sc.size_ratio, 1.0)
+    for i in range(n):  # every pair at least at contact (minimum image)
+        d = x[i + 1:] - x[i]
+        d -= L * np.round(d / L)
+        r = np.sqrt((d**2).sum(1))
+        assert np.all(r >= 0.5 * (diam[i] + diam[i + 1:]) - 1e-9), i
+
+
 def test_template_found_from_package():
     p = lmp_inputs.template_path()
     assert p.name == lmp_inputs.TEMPLATE_NAME and p.is_file()

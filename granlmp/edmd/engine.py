@@ -11,7 +11,7 @@ the event loop itself never enters Python.
 Phases of a run:
 
 1. lattice + Maxwellian velocities at T = 1 with zero total momentum
-   (:mod:`granlmp.edmd.initial`), melted elastically for ``melt_collisions`` collisions per
+   (:mod:`granlmp.initial`), melted elastically for ``melt_collisions`` collisions per
    particle, then rescaled to T = 1 exactly;
 2. ``s_equilibrate`` units of the collision number s (Eq. 2.22, s = int v(t)/l dt with
    v = sqrt(2T) and l = 1/n) with the real restitution, not sampled;
@@ -38,7 +38,7 @@ import numpy as np
 
 import granlmp
 from granlmp.edmd import _core
-from granlmp.edmd.initial import initial_configuration
+from granlmp.initial import initial_configuration
 from granlmp.io import atomic_write_bytes, checkpoint_path
 from granlmp.scene import Scene
 from granlmp.theory import enskog_frequency

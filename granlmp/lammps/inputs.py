@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 import granlmp
+from granlmp.initial import best_lattice, lattice_basis
 from granlmp.scene import Scene, SceneWarning
 from granlmp.theory import chi, enskog_frequency, time_of_collision_number, zeta_star
 
@@ -211,9 +212,7 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
     if placement not in ("random", "lattice"):
         raise ValueError(f"placement must be 'random' or 'lattice', got {placement!r}")
     if placement == "lattice":
-        ntot = scene.n_particles + n_imp
-        nside = math.ceil(ntot ** (1.0 / d) - 1e-9)
-        a = L / nside
+        _, _, a = best_lattice(d, scene.n_particles + n_imp, L)
         need = max(1.0, s0) * (1.0 + 1e-6)
         if a < need:
             raise LammpsSettingsError(
@@ -252,14 +251,22 @@ def _placement_block(ds: Design) -> str:
         return "\n".join(["# random non-overlapping insertion (centre distances >= contact)"]
                          + lines)
     ntot = ds.n_total
-    nside = math.ceil(ntot ** (1.0 / ds.dim) - 1e-9)
-    rho = nside**ds.dim / ds.box_length**ds.dim
-    lat = "sc" if ds.dim == 3 else "sq"
-    origin = "0.5 0.5 0.5" if ds.dim == 3 else "0.5 0.5 0.0"
-    lines = ["# lattice start (melts during equilibration); surplus sites removed at random",
-             f"lattice         {lat} {_f(rho)} origin {origin}",
+    # The lattice the event-driven engine starts from (sc/bcc/fcc, square/centred
+    # rectangular; cell counts per axis chosen for the largest nearest-neighbour distance),
+    # as a LAMMPS custom lattice whose cell sides tile the box exactly. In lj units the
+    # scale is the site density: nbasis per cell volume keeps the given cell (in sigma).
+    name, counts, _ = best_lattice(ds.dim, ntot, ds.box_length)
+    basis = lattice_basis(ds.dim, name)
+    cell = [ds.box_length / c for c in counts] + ([1.0] if ds.dim == 2 else [])
+    vec = (f"a1 {_f(cell[0])} 0 0 a2 0 {_f(cell[1])} 0 a3 0 0 {_f(cell[2])}")
+    bas = " ".join("basis " + " ".join(_f(x) for x in (*b, 0.0)[:3]) for b in basis)
+    origin = "0.25 0.25 0.25" if ds.dim == 3 else "0.25 0.25 0.0"
+    lines = [f"# {name} lattice start, {'x'.join(map(str, counts))} cells (melts during "
+             "equilibration); surplus sites removed at random",
+             f"lattice         custom {_f(len(basis) / math.prod(cell))} {vec} {bas} "
+             f"origin {origin}",
              "create_atoms    1 box"]
-    ndel = nside**ds.dim - ntot
+    ndel = len(basis) * math.prod(counts) - ntot
     if ndel > 0:
         lines.append(f"delete_atoms    random count {ndel} yes all NULL ${{seedpos}} compress yes")
     if ds.n_imp:

@@ -1,5 +1,8 @@
 """Overlap-free initial configurations: a lattice filled at random, Maxwellian velocities.
 
+Engine-neutral: the event-driven engine starts from these positions, and the LAMMPS input
+builds the same lattice (``granlmp.lammps.inputs``) when random insertion cannot work.
+
 The lattice (simple cubic/square, body-centred, face-centred or centred-rectangular) and
 its cell counts per axis are chosen to maximise the nearest-neighbour distance for the
 number of sites needed, so any packing fraction a Scene allows (up to 0.494 in 3D, 0.70 in
@@ -63,6 +66,11 @@ def best_lattice(dim: int, n_sites: int, box: float) -> tuple[str, tuple[int, ..
                 best = (nn, -k * math.prod(full), name, full)
     assert best is not None
     return best[2], best[3], best[0]
+
+
+def lattice_basis(dim: int, name: str) -> np.ndarray:
+    """Basis of lattice ``name`` in units of its rectangular unit cell."""
+    return _BASES[dim][name].copy()
 
 
 def lattice_sites(dim: int, name: str, counts: tuple[int, ...], box: float) -> np.ndarray:
