@@ -47,6 +47,9 @@ OVERLAP_CHECK_SPEEDS = 3.0
 #: Random insertion (create_atoms random ... overlap) up to these packing fractions,
 #: a lattice start above (random sequential addition jams at 0.38 in 3D, 0.547 in 2D).
 RANDOM_PLACEMENT_MAX = {3: 0.25, 2: 0.40}
+#: ... and up to this many atoms: LAMMPS's overlap-checked random insertion is O(N^2)
+#: (measured 6.4 s for 1e4 atoms, 112 s for 4e4, against 0.02 s for the lattice).
+RANDOM_PLACEMENT_MAX_ATOMS = 5000
 
 
 def template_path(name: str = TEMPLATE_NAME) -> Path:
@@ -208,7 +211,9 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
 
     L = scene.box_length
     if placement is None:
-        placement = "random" if phi <= RANDOM_PLACEMENT_MAX[d] else "lattice"
+        random_ok = (phi <= RANDOM_PLACEMENT_MAX[d]
+                     and scene.n_particles + n_imp <= RANDOM_PLACEMENT_MAX_ATOMS)
+        placement = "random" if random_ok else "lattice"
     if placement not in ("random", "lattice"):
         raise ValueError(f"placement must be 'random' or 'lattice', got {placement!r}")
     if placement == "lattice":
