@@ -18,7 +18,7 @@ import numpy as np
 from granlmp.scene import Scene
 
 from .contact import PairContact, verlet_restitution
-from .inputs import Design, _f, design
+from .inputs import Design, _f, design, pair_commands
 from .loader import new_lammps
 
 __all__ = ["calibrate", "binary_collisions"]
@@ -111,19 +111,8 @@ def binary_collisions(ds: Design, pairs: list[PairContact], n_phases: int = 64,
 
 
 def _pair_commands(ds: Design, pairs: list[PairContact]) -> list[str]:
-    if ds.pair_style == "gran/hooke":
-        if len(pairs) != 1:
-            raise ValueError("gran/hooke takes a single type pair")
-        p = pairs[0]
-        return [f"pair_style gran/hooke {_f(p.kn)} 0.0 {_f(p.gamma_n)} 0.0 0.0 0",
-                "pair_coeff * *"]
-    cmds = ["pair_style granular"]
-    given = {p.types: p for p in pairs}
-    for p in ds.pairs:  # every type pair needs coefficients; the measured ones override
-        p = given.get(p.types, p)
-        cmds.append(f"pair_coeff {p.types[0]} {p.types[1]} hooke {_f(p.kn)} {_f(p.e_lammps)} "
-                    "tangential linear_nohistory 0.0 0.0 damping coeff_restitution")
-    return cmds
+    number = {"kn": lambda p: p.kn, "gn": lambda p: p.gamma_n, "e": lambda p: p.e_lammps}
+    return pair_commands(ds, lambda p, name: _f(number[name](p)), pairs)
 
 
 def calibrate(scene: Scene, n_phases: int = 64, seed: int = 12345) -> dict[str, Any]:

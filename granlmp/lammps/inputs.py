@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -279,17 +280,35 @@ def _placement_block(ds: Design) -> str:
     return "\n".join(lines)
 
 
+def pair_commands(ds: Design, value: Callable[[PairContact, str], str],
+                  pairs: list[PairContact] | None = None) -> list[str]:
+    """The frictionless Hookean contact commands of a Design, one place for the input file
+    and the calibration. ``value(pair, name)`` gives the text of a coefficient ("kn", "gn"
+    or "e"): a variable of the input or a number; ``pairs`` override those of the Design."""
+    given = {p.types: p for p in (pairs or [])}
+    if ds.pair_style == "gran/hooke":  # one type pair
+        if pairs is not None and len(pairs) != 1:
+            raise ValueError("gran/hooke takes a single type pair")
+        p = given.get(ds.pairs[0].types, ds.pairs[0]) if pairs is None else pairs[0]
+        return [f"pair_style      gran/hooke {value(p, 'kn')} 0.0 {value(p, 'gn')} 0.0 0.0 0",
+                "pair_coeff      * *"]
+    cmds = ["pair_style      granular"]
+    for p in ds.pairs:  # every type pair needs coefficients
+        p = given.get(p.types, p)
+        cmds.append(f"pair_coeff      {p.types[0]} {p.types[1]} hooke {value(p, 'kn')} "
+                    f"{value(p, 'e')} tangential linear_nohistory 0.0 0.0 damping "
+                    "coeff_restitution")
+    return cmds
+
+
 def _pair_block(ds: Design) -> str:
-    if ds.pair_style == "gran/hooke":
-        return ("# frictionless gran/hooke: F_n = kn delta - m_eff gamma_n v_n (one type pair)\n"
-                "pair_style      gran/hooke ${kn11} 0.0 ${gn11} 0.0 0.0 0\n"
-                "pair_coeff      * *")
-    lines = ["# frictionless Hookean contact per type pair; damping from the restitution",
-             "pair_style      granular"]
-    for ij in ("11", "12", "22"):
-        lines.append(f"pair_coeff      {ij[0]} {ij[1]} hooke ${{kn{ij}}} ${{e{ij}}} "
-                     "tangential linear_nohistory 0.0 0.0 damping coeff_restitution")
-    return "\n".join(lines)
+    def variable(p: PairContact, name: str) -> str:
+        return "${" + f"{name}{p.types[0]}{p.types[1]}" + "}"
+
+    head = ("# frictionless gran/hooke: F_n = kn delta - m_eff gamma_n v_n (one type pair)"
+            if ds.pair_style == "gran/hooke" else
+            "# frictionless Hookean contact per type pair; damping from the restitution")
+    return "\n".join([head] + pair_commands(ds, variable))
 
 
 def _run_block(ds: Design) -> str:
