@@ -152,6 +152,19 @@ def test_deep_prefetch_changes_nothing_but_speed(dim):
     assert a.counters()["cell_crossings"] > 0
 
 
+def test_event_queue_regrid_changes_nothing():
+    # Buckets of ~4000 events overflow the current bucket's sorted array (256): the queue
+    # re-grids itself with a finer dt, and the pop order, hence the trajectory, is the same.
+    a = make_fluid(3, 2000, 0.2, alpha=0.9)
+    b = make_fluid(3, 2000, 0.2, alpha=0.9)
+    b.set_bucket_events(4000.0)
+    for sys_ in (a, b):
+        sys_.renormalise()  # rebuilds the queue (with b's bucket size)
+        sys_.advance_collisions(20_000)
+    assert b.counters()["queue_regrids"] > 0 and a.counters()["queue_regrids"] == 0
+    assert a.get_state() == b.get_state()
+
+
 def make_fluid_arrays():
     rng = np.random.default_rng(1)
     return initial_configuration(3, 300, 0, 12.0, 1.0, 1.0, rng)

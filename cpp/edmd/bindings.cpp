@@ -114,6 +114,15 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
            },
            py::arg("renormalisations"),
            "Re-sort particle storage by cell every k renormalisations (0: never).")
+      .def("set_bucket_events",
+           [](PySystem& s, double b) {
+             if (!(b > 0) || !std::isfinite(b))
+               throw std::invalid_argument("bucket_events must be > 0");
+             s.with([&](auto& x) { x.bucket_events = b; });
+           },
+           py::arg("events"),
+           "Mean events per calendar bucket, used from the next queue rebuild (renormalise). "
+           "Changes speed only, never the trajectory.")
       .def("set_deep_prefetch",
            [](PySystem& s, bool on) { s.with([&](auto& x) { x.large = on; }); },
            py::arg("on"),
@@ -189,6 +198,7 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
                d["full_scans"] = c.full_scans;
                d["sorts"] = c.sorts;
                d["slab_scans"] = c.slab_scans;
+               d["queue_regrids"] = x.queue_regrids();
                return d;
              });
            })

@@ -1,10 +1,17 @@
 // Paul calendar queue (G. Paul, J. Comput. Phys. 221, 615 (2007)) holding exactly one
 // event per particle. Buckets of width dt are unsorted intrusive doubly linked lists; the
-// current bucket lives in a small binary heap ordered by (time, particle index), which is a
-// total order: the pop sequence depends only on the keys, never on the queue's history, so
-// a queue rebuilt from saved keys (checkpoint) pops in exactly the same order.
+// current bucket is a small array sorted by (time, particle index), a total order: the pop
+// sequence depends only on the keys, never on the queue's history (nor on dt), so a queue
+// rebuilt from saved keys (checkpoint) pops in exactly the same order.
+//
+// Why a sorted array and not a heap: the bucket holds ~8 events; a pop from the array's end
+// is O(1) without a branch, while a heap's sift-down exits at a data-dependent level and
+// mispredicts there (measured: +7-9% collisions/s at N = 1e4, packing 0.1; +4-5% at 0.3).
+// An insertion is O(size); a bucket found holding more than kMaxCurrent events makes the
+// calendar re-grid itself with a finer dt, so that stays small.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -16,7 +23,7 @@ namespace edmd {
 
 class Calendar {
  public:
-  static constexpr int kHeap = -1;
+  static constexpr int kNow = -1;  // in the current bucket's sorted array
   static constexpr int kNone = -3;
 
   void init(int n, int nbuckets_log2, double dt, double t_origin) {
@@ -29,8 +36,8 @@ class Calendar {
     cur_ = 0;
     head_.assign(nb_ + 1, -1);  // last list: overflow
     node_.assign(n, Node{std::numeric_limits<double>::infinity(), -1, -1, kNone, 0});
-    heap_.assign(n + 1, 0);
-    hsize_ = 0;
+    now_.assign(n + 1, 0);
+    nnow_ = 0;
     // Worth it only when the queue's nodes do not stay in cache (measured: +6-9% at N = 1e6,
     // -1% at N = 1e4).
     lookahead_on_ = n >= kLookaheadMin;
@@ -48,9 +55,10 @@ class Calendar {
     if (a + 1 > n_pf_) n_pf_ = a + 1;
   }
   double dt() const { return dt_; }
+  uint64_t regrids() const { return regrids_; }
   int nbuckets() const { return nb_; }
   std::size_t bytes() const {
-    return head_.capacity() * 4 + node_.capacity() * sizeof(Node) + heap_.capacity() * 4;
+    return head_.capacity() * 4 + node_.capacity() * sizeof(Node) + now_.capacity() * 4;
   }
 
   // Bucket index relative to the current one; huge (>= nb) for far or infinite times.
@@ -67,7 +75,7 @@ class Calendar {
     if (std::isinf(t)) ++n_inf_;
     long long rb = rel_bucket(t);
     if (rb <= 0) {
-      heap_push(i);
+      now_insert(i);
     } else if (rb < nb_) {
       list_push(i, (int)((cur_ + rb) & mask_));
     } else {
@@ -80,8 +88,8 @@ class Calendar {
     if (l == kNone) return;
     --n_in_;
     if (std::isinf(node_[i].key)) --n_inf_;
-    if (l == kHeap) {
-      heap_remove(i);
+    if (l == kNow) {
+      now_remove(i);
     } else {
       list_remove(i, l);
     }
@@ -94,18 +102,20 @@ class Calendar {
 
   // Particle with the earliest event, or -1 if every key is infinite.
   inline int top() {
-    if (hsize_ > 0) return heap_[0];
+    if (nnow_ > 0) return now_[nnow_ - 1];
     if (n_in_ == n_inf_) return -1;
-    while (hsize_ == 0) advance();
-    return heap_[0];
+    while (nnow_ == 0) advance();
+    return now_[nnow_ - 1];
   }
 
   inline void pop_top() {
-    remove(heap_[0]);
+    const int i = now_[--nnow_];  // the earliest is the last: nothing to move
+    node_[i].loc = kNone;
+    --n_in_;
     if (__builtin_expect(lookahead_on_, 0)) lookahead();
   }
   // Current top without advancing buckets (-1 if the current bucket is empty).
-  inline int peek() const { return hsize_ > 0 ? heap_[0] : -1; }
+  inline int peek() const { return nnow_ > 0 ? now_[nnow_ - 1] : -1; }
 
  private:
   inline bool less(int a, int b) const {
@@ -143,7 +153,7 @@ class Calendar {
         if (rb < nb_) {
           list_remove(i, nb_);
           if (rb <= 0)
-            heap_push(i);
+            now_insert(i);
           else
             list_push(i, (int)((cur_ + rb) & mask_));
         }
@@ -154,11 +164,29 @@ class Calendar {
     head_[slot] = -1;
     while (i >= 0) {
       int nx = node_[i].nxt;
-      heap_push(i);
+      now_insert(i);
       // These events come next: request their particles' records now (software pipeline).
       for (int a = 0; a < n_pf_; ++a) __builtin_prefetch(pf_base_[a] + (size_t)i * pf_stride_[a]);
       i = nx;
     }
+    if (__builtin_expect(nnow_ > kMaxCurrent, 0) && key(now_[0]) > key(now_[nnow_ - 1]))
+      regrid(dt_ * std::max(8.0 / nnow_, 1.0 / 64));
+  }
+
+  // Same events, buckets of width dt starting at the current bucket (O(n); rare). The pop
+  // order depends only on the keys, so it is unchanged.
+  __attribute__((noinline)) void regrid(double dt) {
+    std::vector<int> queued;
+    queued.reserve((size_t)n_in_);
+    for (int i = 0; i < n_; ++i)
+      if (node_[i].loc != kNone) queued.push_back(i);
+    const double origin = origin_ + (double)cur_ * dt_;
+    const int nbl = 31 - __builtin_clz((unsigned)nb_);
+    std::vector<double> keys(queued.size());
+    for (size_t a = 0; a < queued.size(); ++a) keys[a] = node_[queued[a]].key;
+    init(n_, nbl, dt, origin);
+    for (size_t a = 0; a < queued.size(); ++a) insert(queued[a], keys[a]);
+    ++regrids_;
   }
 
   inline void list_push(int i, int l) {
@@ -179,54 +207,35 @@ class Calendar {
     node_[i].loc = kNone;
   }
 
-  // Heap position of a particle is kept in prv_ while it is in the heap.
-  inline void heap_push(int i) {
-    node_[i].loc = kHeap;
-    int pos = hsize_++;
-    sift_up(i, pos);
-  }
-  inline void sift_up(int i, int pos) {
-    while (pos > 0) {
-      int parent = (pos - 1) >> 1;
-      int p = heap_[parent];
-      if (!less(i, p)) break;
-      heap_[pos] = p;
+  // The current bucket: now_[0..nnow_) sorted by (key, index), descending, so the earliest
+  // event is the last one. A particle's position is kept in prv while it is there.
+  inline void now_insert(int i) {
+    node_[i].loc = kNow;
+    int pos = nnow_++;
+    while (pos > 0 && less(now_[pos - 1], i)) {
+      const int p = now_[pos - 1];
+      now_[pos] = p;
       node_[p].prv = pos;
-      pos = parent;
+      --pos;
     }
-    heap_[pos] = i;
+    now_[pos] = i;
     node_[i].prv = pos;
   }
-  inline void sift_down(int i, int pos) {
-    for (;;) {
-      int c = 2 * pos + 1;
-      if (c >= hsize_) break;
-      // Smaller child without a branch (heap_ has one spare slot for heap_[c + 1]).
-      c += (c + 1 < hsize_) & less(heap_[c + 1], heap_[c]);
-      const int cc = heap_[c];
-      if (!less(cc, i)) break;
-      heap_[pos] = cc;
-      node_[cc].prv = pos;
-      pos = c;
-    }
-    heap_[pos] = i;
-    node_[i].prv = pos;
-  }
-  inline void heap_remove(int i) {
+  inline void now_remove(int i) {
     int pos = node_[i].prv;
     node_[i].loc = kNone;
-    int last = heap_[--hsize_];
-    if (last == i) return;
-    if (pos > 0 && less(last, heap_[(pos - 1) >> 1]))
-      sift_up(last, pos);
-    else
-      sift_down(last, pos);
+    --nnow_;
+    for (; pos < nnow_; ++pos) {
+      const int p = now_[pos + 1];
+      now_[pos] = p;
+      node_[p].prv = pos;
+    }
   }
 
   int n_ = 0, nb_ = 1, mask_ = 0;
   double dt_ = 1.0, inv_dt_ = 1.0, origin_ = 0.0;
   long long cur_ = 0;
-  // One record per particle: key, list links (prv = heap position while in the heap), place.
+  // One record per particle: key, list links (prv = position in now_ while there), place.
   struct Node {
     double key;
     int32_t nxt, prv, loc, pad;
@@ -235,8 +244,10 @@ class Calendar {
   const char* pf_base_[4] = {};
   size_t pf_stride_[4] = {};
   int n_pf_ = 0;
-  hvector<int> head_, heap_;
-  int hsize_ = 0;
+  hvector<int> head_, now_;
+  int nnow_ = 0;
+  static constexpr int kMaxCurrent = 256;
+  uint64_t regrids_ = 0;
   static constexpr int kLookaheadMin = 65536;
   bool lookahead_on_ = false;
   int la_ = -1;

@@ -169,6 +169,8 @@ class System {
   void set_state(const std::string& in);
 
   size_t bytes() const;
+  // Times the event queue re-gridded itself (a current bucket too full; see calendar.hpp).
+  uint64_t queue_regrids() const { return queue.regrids(); }
 
   // ------------------------------------------------------------------ public state
   Params P;
