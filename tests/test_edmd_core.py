@@ -152,17 +152,61 @@ def test_deep_prefetch_changes_nothing_but_speed(dim):
     assert a.counters()["cell_crossings"] > 0
 
 
-def test_event_queue_regrid_changes_nothing():
-    # Buckets of ~4000 events overflow the current bucket's sorted array (256): the queue
-    # re-grids itself with a finer dt, and the pop order, hence the trajectory, is the same.
+def test_event_queue_heap_fallback_changes_nothing():
+    # Buckets of ~4000 events outgrow the current bucket's sorted array (64): it turns into
+    # a heap until empty, and the pop order, hence the trajectory, is the same.
     a = make_fluid(3, 2000, 0.2, alpha=0.9)
     b = make_fluid(3, 2000, 0.2, alpha=0.9)
     b.set_bucket_events(4000.0)
     for sys_ in (a, b):
         sys_.renormalise()  # rebuilds the queue (with b's bucket size)
         sys_.advance_collisions(20_000)
-    assert b.counters()["queue_regrids"] > 0 and a.counters()["queue_regrids"] == 0
+    assert b.counters()["queue_heap_buckets"] > 0 and a.counters()["queue_heap_buckets"] == 0
     assert a.get_state() == b.get_state()
+
+
+def test_many_events_at_one_time_use_the_heap():
+    # A simple cubic lattice whose sites lie on cell walls (a = 6w/5): a large share of the
+    # particles cross a wall at t = 0, all in the first bucket. A sorted insertion alone is
+    # O(n^2) there (at N = 1e6 it did not finish in minutes); the bucket must turn into a
+    # heap, and the dynamics stays exact (elastic: energy conserved).
+    m = 40
+    a = 1.2
+    g = (np.arange(m) + 0.5) * a
+    pos = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T.copy()
+    rng = np.random.default_rng(0)
+    vel = rng.normal(size=pos.shape)
+    vel -= vel.mean(0)
+    n = len(pos)
+    s = core.System(3, m * a, pos, vel, np.zeros(n, np.int32), n, [1, 1], [1, 1],
+                    [[1, 1], [1, 1]], number_density=n / (m * a) ** 3)
+    assert s.cells_per_side == 48  # w = 1 = 5a/6: one site plane in five lies on a wall
+    e0 = s.temperature()
+    s.advance_collisions(n)
+    assert s.counters()["queue_heap_buckets"] > 0
+    assert s.temperature() == pytest.approx(e0, rel=1e-10)
+
+
+def test_collapse_is_detected_not_livelocked():
+    """alpha = 0.05 without the TC model collapses. The collision must see "approaching"
+    exactly as the prediction computed it; when the two rounded differently (FMA contraction
+    in one place only) the pair was skipped as receding and re-predicted at the same instant
+    ~16000 times, and the watchdog reported "no progress" instead of the collapse."""
+    from granlmp import Scene
+    from granlmp.edmd import build_system
+
+    sc = Scene.from_dict(dict(dim=2, n_particles=400, packing_fraction=0.6, alpha=0.05,
+                              cooling="rescaled", s_equilibrate=50.0, s_max=1.0,
+                              sample_interval=0.5, tracers=dict(kind="self", count=1),
+                              edmd=dict(tc_model=0.0, melt_collisions=1.0)), warn=False)
+    s = build_system(sc, 0)
+    s.set_elastic(True)
+    s.advance_collisions(200)
+    s.set_elastic(False)
+    with pytest.raises(core.CollapseError, match="inelastic collapse"):
+        s.advance_collisions(10**6, max_events=10**6)
+    c = s.counters()
+    assert c["receding_skip"] < 0.01 * c["events"], c
 
 
 def make_fluid_arrays():

@@ -198,7 +198,7 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
                d["full_scans"] = c.full_scans;
                d["sorts"] = c.sorts;
                d["slab_scans"] = c.slab_scans;
-               d["queue_regrids"] = x.queue_regrids();
+               d["queue_heap_buckets"] = x.queue_heap_buckets();
                return d;
              });
            })

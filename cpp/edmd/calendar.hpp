@@ -7,8 +7,10 @@
 // Why a sorted array and not a heap: the bucket holds ~8 events; a pop from the array's end
 // is O(1) without a branch, while a heap's sift-down exits at a data-dependent level and
 // mispredicts there (measured: +7-9% collisions/s at N = 1e4, packing 0.1; +4-5% at 0.3).
-// An insertion is O(size); a bucket found holding more than kMaxCurrent events makes the
-// calendar re-grid itself with a finer dt, so that stays small.
+// An insertion is O(size), so a bucket that grows beyond kMaxSorted events (many events
+// at one time, e.g. a lattice whose sites lie on cell walls: 40% of all particles cross at
+// t = 0) turns into a binary min-heap until it is empty: the ascending order of the array,
+// reversed, already is a heap.
 #pragma once
 
 #include <algorithm>
@@ -38,6 +40,7 @@ class Calendar {
     node_.assign(n, Node{std::numeric_limits<double>::infinity(), -1, -1, kNone, 0});
     now_.assign(n + 1, 0);
     nnow_ = 0;
+    heap_mode_ = false;
     // Worth it only when the queue's nodes do not stay in cache (measured: +6-9% at N = 1e6,
     // -1% at N = 1e4).
     lookahead_on_ = n >= kLookaheadMin;
@@ -55,7 +58,6 @@ class Calendar {
     if (a + 1 > n_pf_) n_pf_ = a + 1;
   }
   double dt() const { return dt_; }
-  uint64_t regrids() const { return regrids_; }
   int nbuckets() const { return nb_; }
   std::size_t bytes() const {
     return head_.capacity() * 4 + node_.capacity() * sizeof(Node) + now_.capacity() * 4;
@@ -102,20 +104,26 @@ class Calendar {
 
   // Particle with the earliest event, or -1 if every key is infinite.
   inline int top() {
-    if (nnow_ > 0) return now_[nnow_ - 1];
+    if (nnow_ > 0) return now_top();
     if (n_in_ == n_inf_) return -1;
     while (nnow_ == 0) advance();
-    return now_[nnow_ - 1];
+    return now_top();
   }
 
   inline void pop_top() {
-    const int i = now_[--nnow_];  // the earliest is the last: nothing to move
-    node_[i].loc = kNone;
-    --n_in_;
+    if (__builtin_expect(heap_mode_, 0)) {
+      heap_pop();
+    } else {
+      const int i = now_[--nnow_];  // the earliest is the last: nothing to move
+      node_[i].loc = kNone;
+      --n_in_;
+    }
     if (__builtin_expect(lookahead_on_, 0)) lookahead();
   }
   // Current top without advancing buckets (-1 if the current bucket is empty).
-  inline int peek() const { return nnow_ > 0 ? now_[nnow_ - 1] : -1; }
+  inline int peek() const { return nnow_ > 0 ? now_top() : -1; }
+  // Current buckets that grew into a heap so far (diagnostics; see the file comment).
+  uint64_t heap_buckets() const { return heap_buckets_; }
 
  private:
   inline bool less(int a, int b) const {
@@ -140,6 +148,7 @@ class Calendar {
   }
 
   void advance() {
+    heap_mode_ = false;  // the previous bucket is empty
     la_ = -1;
     la_started_ = false;
     ++cur_;
@@ -169,24 +178,6 @@ class Calendar {
       for (int a = 0; a < n_pf_; ++a) __builtin_prefetch(pf_base_[a] + (size_t)i * pf_stride_[a]);
       i = nx;
     }
-    if (__builtin_expect(nnow_ > kMaxCurrent, 0) && key(now_[0]) > key(now_[nnow_ - 1]))
-      regrid(dt_ * std::max(8.0 / nnow_, 1.0 / 64));
-  }
-
-  // Same events, buckets of width dt starting at the current bucket (O(n); rare). The pop
-  // order depends only on the keys, so it is unchanged.
-  __attribute__((noinline)) void regrid(double dt) {
-    std::vector<int> queued;
-    queued.reserve((size_t)n_in_);
-    for (int i = 0; i < n_; ++i)
-      if (node_[i].loc != kNone) queued.push_back(i);
-    const double origin = origin_ + (double)cur_ * dt_;
-    const int nbl = 31 - __builtin_clz((unsigned)nb_);
-    std::vector<double> keys(queued.size());
-    for (size_t a = 0; a < queued.size(); ++a) keys[a] = node_[queued[a]].key;
-    init(n_, nbl, dt, origin);
-    for (size_t a = 0; a < queued.size(); ++a) insert(queued[a], keys[a]);
-    ++regrids_;
   }
 
   inline void list_push(int i, int l) {
@@ -208,9 +199,15 @@ class Calendar {
   }
 
   // The current bucket: now_[0..nnow_) sorted by (key, index), descending, so the earliest
-  // event is the last one. A particle's position is kept in prv while it is there.
+  // event is the last one; or, in heap mode, a binary min-heap (earliest at the root). A
+  // particle's position is kept in prv while it is there.
+  inline int now_top() const { return heap_mode_ ? now_[0] : now_[nnow_ - 1]; }
   inline void now_insert(int i) {
     node_[i].loc = kNow;
+    if (__builtin_expect(heap_mode_, 0)) {
+      heap_push(i);
+      return;
+    }
     int pos = nnow_++;
     while (pos > 0 && less(now_[pos - 1], i)) {
       const int p = now_[pos - 1];
@@ -220,16 +217,66 @@ class Calendar {
     }
     now_[pos] = i;
     node_[i].prv = pos;
+    if (__builtin_expect(nnow_ > kMaxSorted, 0)) to_heap();
   }
   inline void now_remove(int i) {
     int pos = node_[i].prv;
     node_[i].loc = kNone;
+    if (__builtin_expect(heap_mode_, 0)) {
+      heap_remove(i, pos);
+      return;
+    }
     --nnow_;
     for (; pos < nnow_; ++pos) {
       const int p = now_[pos + 1];
       now_[pos] = p;
       node_[p].prv = pos;
     }
+  }
+  // The heap mode is cold: out of line, so that the sorted path stays compact.
+  __attribute__((noinline, cold)) void heap_push(int i) { sift_up(i, nnow_++); }
+  __attribute__((noinline, cold)) void heap_pop() { remove(now_[0]); }
+  __attribute__((noinline, cold)) void to_heap() {
+    std::reverse(now_.begin(), now_.begin() + nnow_);  // ascending: a valid min-heap
+    for (int k = 0; k < nnow_; ++k) node_[now_[k]].prv = k;
+    heap_mode_ = true;
+    ++heap_buckets_;
+  }
+  inline void sift_up(int i, int pos) {
+    while (pos > 0) {
+      const int parent = (pos - 1) >> 1;
+      const int p = now_[parent];
+      if (!less(i, p)) break;
+      now_[pos] = p;
+      node_[p].prv = pos;
+      pos = parent;
+    }
+    now_[pos] = i;
+    node_[i].prv = pos;
+  }
+  inline void sift_down(int i, int pos) {
+    for (;;) {
+      int c = 2 * pos + 1;
+      if (c >= nnow_) break;
+      c += (c + 1 < nnow_) & less(now_[c + 1], now_[c]);
+      const int cc = now_[c];
+      if (!less(cc, i)) break;
+      now_[pos] = cc;
+      node_[cc].prv = pos;
+      pos = c;
+    }
+    now_[pos] = i;
+    node_[i].prv = pos;
+  }
+  __attribute__((noinline, cold)) void heap_remove(int i, int pos) {
+    const int last = now_[--nnow_];
+    if (last != i) {
+      if (pos > 0 && less(last, now_[(pos - 1) >> 1]))
+        sift_up(last, pos);
+      else
+        sift_down(last, pos);
+    }
+    if (nnow_ == 0) heap_mode_ = false;
   }
 
   int n_ = 0, nb_ = 1, mask_ = 0;
@@ -246,8 +293,9 @@ class Calendar {
   int n_pf_ = 0;
   hvector<int> head_, now_;
   int nnow_ = 0;
-  static constexpr int kMaxCurrent = 256;
-  uint64_t regrids_ = 0;
+  static constexpr int kMaxSorted = 64;
+  bool heap_mode_ = false;
+  uint64_t heap_buckets_ = 0;
   static constexpr int kLookaheadMin = 65536;
   bool lookahead_on_ = false;
   int la_ = -1;

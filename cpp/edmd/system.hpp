@@ -169,8 +169,8 @@ class System {
   void set_state(const std::string& in);
 
   size_t bytes() const;
-  // Times the event queue re-gridded itself (a current bucket too full; see calendar.hpp).
-  uint64_t queue_regrids() const { return queue.regrids(); }
+  // Current buckets of the event queue that outgrew the sorted array (see calendar.hpp).
+  uint64_t queue_heap_buckets() const { return queue.heap_buckets(); }
 
   // ------------------------------------------------------------------ public state
   Params P;
