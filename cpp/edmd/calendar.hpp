@@ -6,11 +6,11 @@
 //
 // Why a sorted array and not a heap: the bucket holds ~8 events; a pop from the array's end
 // is O(1) without a branch, while a heap's sift-down exits at a data-dependent level and
-// mispredicts there (measured: +7-9% collisions/s at N = 1e4, packing 0.1; +4-5% at 0.3).
+// mispredicts there (measured: +7% collisions/s at N = 1e4, packing 0.1; +5% at 0.3).
 // An insertion is O(size), so a bucket that grows beyond kMaxSorted events (many events
-// at one time, e.g. a lattice whose sites lie on cell walls: 40% of all particles cross at
-// t = 0) turns into a binary min-heap until it is empty: the ascending order of the array,
-// reversed, already is a heap.
+// at one time, e.g. a lattice with site planes on cell walls: a large share of all particles
+// cross at t = 0) turns into a binary min-heap until it is empty: the ascending order of the
+// array, reversed, already is a heap.
 #pragma once
 
 #include <algorithm>
