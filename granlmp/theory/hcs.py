@@ -325,15 +325,19 @@ def collision_number(
 
     s = (2/zeta*) ln[1 + zeta(0) t/2]; elastic limit s = v(0) t/l.
     """
-    if zeta is None:
-        zeta = zeta_star(dim, eta, alpha)
+    zeta, v0, ell = _clock(dim, eta, alpha, T0, zeta)
     t = np.asarray(t, dtype=float)
-    v0 = math.sqrt(2.0 * T0)
-    ell = mean_free_length(dim, eta)
     if zeta == 0.0:
         return v0 * t / ell
     z0 = zeta * v0 / ell
     return 2.0 / zeta * np.log1p(0.5 * z0 * t)
+
+
+def _clock(dim: int, eta: float, alpha: float, T0: float,
+           zeta: float | None) -> tuple[float, float, float]:
+    """zeta* (Eq. 3.17 unless given), v(0) = sqrt(2 T0/m) and l of Eq. 2.24."""
+    return (zeta_star(dim, eta, alpha) if zeta is None else zeta, math.sqrt(2.0 * T0),
+            mean_free_length(dim, eta))
 
 
 def time_of_collision_number(
@@ -341,11 +345,8 @@ def time_of_collision_number(
 ) -> NDArray[np.float64]:
     """Inverse of :func:`collision_number` (Eq. 2.24): t = (2/zeta(0)) [exp(zeta* s/2) - 1];
     elastic (or ``zeta`` = 0, a rescaled run) t = s l/v(0)."""
-    if zeta is None:
-        zeta = zeta_star(dim, eta, alpha)
+    zeta, v0, ell = _clock(dim, eta, alpha, T0, zeta)
     s = np.asarray(s, dtype=float)
-    v0 = math.sqrt(2.0 * T0)
-    ell = mean_free_length(dim, eta)
     if zeta == 0.0:
         return s * ell / v0
     return 2.0 * ell / (v0 * zeta) * np.expm1(0.5 * zeta * s)
