@@ -157,6 +157,9 @@ OBSERVABLES = ("msd", "vacf", "cooling", "homogeneity")
 # tracers' unwrapped positions (Einstein D*, Eq. 3.13), "vacf" their velocities (C_vv*,
 # omega1, the temperature ratio and the Green-Kubo D*, Eqs. 3.15-3.20), "cooling" the fit
 # of zeta* (Eq. 2.25), "homogeneity" the O(N) monitors per sample. D* needs msd or vacf.
+#: The per-sample arrays an engine records only for an observable (all others always).
+OBSERVED_ARRAYS = {"pos": "msd", "vel": "vacf", "transverse_ratio": "homogeneity",
+                   "structure_factor_kmin": "homogeneity"}
 
 
 @dataclass
@@ -413,6 +416,10 @@ class Scene:
         from granlmp.io import atomic_write_text
 
         atomic_write_text(Path(path), self.to_toml())
+
+    def records(self, array: str) -> bool:
+        """Whether a run of this Scene records the per-sample ``array`` (OBSERVED_ARRAYS)."""
+        return array not in OBSERVED_ARRAYS or OBSERVED_ARRAYS[array] in self.observables
 
     def key(self) -> str:
         """A stable hash of the physics and settings, for result caching."""

@@ -98,20 +98,15 @@ class _Runner:
         else:
             self.tracers = np.arange(scene.n_particles, scene.n_total, dtype=np.int32)
         nt = len(self.tracers)
-        self.monitor_on = "homogeneity" in scene.observables
+        self.monitor_on = scene.records("transverse_ratio")
         self.checkpoint_interval = float(scene.edmd_setting("checkpoint_interval"))
-        self.out: dict[str, np.ndarray] = {
-            "t": np.zeros(m), "T": np.zeros(m), "lnT_cooled": np.zeros(m),
-            "collisions_per_particle": np.zeros(m),
-        }
-        # Tracer positions for the MSD, velocities for the VACF: only what is observed.
-        if "msd" in scene.observables:
-            self.out["pos"] = np.zeros((m, nt, d))
-        if "vacf" in scene.observables:
-            self.out["vel"] = np.zeros((m, nt, d))
-        if self.monitor_on:
-            self.out["transverse_ratio"] = np.zeros(m)
-            self.out["structure_factor_kmin"] = np.zeros(m)
+        # Only what the Scene observes (Scene.records): tracer arrays for msd / vacf,
+        # monitors for homogeneity.
+        shapes = {"t": (m,), "T": (m,), "lnT_cooled": (m,), "collisions_per_particle": (m,),
+                  "pos": (m, nt, d), "vel": (m, nt, d), "transverse_ratio": (m,),
+                  "structure_factor_kmin": (m,)}
+        self.out: dict[str, np.ndarray] = {k: np.zeros(shp) for k, shp in shapes.items()
+                                           if scene.records(k)}
         self.prog: dict[str, Any] = {
             "phase": "melt", "k": 0, "s_eq_start": 0.0, "s0": 0.0, "coll0": 0,
             "accum0": 0.0, "melt_target": 0, "wall_s": 0.0, "cpu_s": 0.0,

@@ -441,8 +441,7 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         state["dirty"] = True
         counters["rescales"] += 1
 
-    monitor_on = "homogeneity" in sc.observables
-    no_monitor = {"transverse_ratio": math.nan, "structure_factor_kmin": math.nan}
+    monitor_on = sampler.records("transverse_ratio")
 
     need_x = monitor_on or sampler.records("pos")
 
@@ -451,7 +450,7 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         v = atoms.v()[:, :d]
         x = atoms.x()[:, :d] if need_x else None
         # the Fourier modes of all atoms are only paid for when the Scene asks for them
-        mon = homogeneity_monitors(x, v, m, L) if monitor_on else no_monitor
+        mon = homogeneity_monitors(x, v, m, L) if monitor_on else {}
         T_ = temperature(v)
         s_ = s_now() - state["s_zero"]
         coll = (contacts_integral() - state["c_zero"]) / (tc_count * ds.n_total)

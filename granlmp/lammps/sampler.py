@@ -15,14 +15,13 @@ class Sampler:
 
     KEYS = ("s", "t", "T", "lnT_cooled", "coll", "pos", "vel", "transverse_ratio",
             "structure_factor_kmin")
-    # Tracer arrays and the observable that needs each: not recorded when not observed.
-    TRACER_KEYS = {"pos": "msd", "vel": "vacf"}
+    TRACER_KEYS = ("pos", "vel")  # shape (samples, tracers, d); the others (samples,)
+    MONITOR_KEYS = ("transverse_ratio", "structure_factor_kmin")
 
     @classmethod
     def keys_for(cls, scene: Scene) -> tuple[str, ...]:
-        """The keys a run of ``scene`` records."""
-        return tuple(k for k in cls.KEYS
-                     if k not in cls.TRACER_KEYS or cls.TRACER_KEYS[k] in scene.observables)
+        """The keys a run of ``scene`` records (Scene.records)."""
+        return tuple(k for k in cls.KEYS if scene.records(k))
 
     def __init__(self, scene: Scene, replica: int):
         self.scene = scene
@@ -35,8 +34,7 @@ class Sampler:
 
     def add(self, **kw: Any) -> None:
         for k, v in kw.items():
-            if k in self.rows:
-                self.rows[k].append(v)
+            self.rows[k].append(v)
 
     @property
     def n(self) -> int:
@@ -57,9 +55,7 @@ class Sampler:
 
     def trajectory(self, meta: dict[str, Any]) -> Trajectory:
         a = self.arrays()
-        # monitors not requested by the Scene were recorded as NaN: leave them out
-        mon = {k: a[k] for k in ("transverse_ratio", "structure_factor_kmin")
-               if a[k].size and not np.all(np.isnan(a[k]))}
+        mon = {k: a[k] for k in self.MONITOR_KEYS if k in a}
         return Trajectory(scene=self.scene, engine="lammps", s=a["s"], t=a["t"], T=a["T"],
                           lnT_cooled=a["lnT_cooled"], collisions_per_particle=a["coll"],
                           pos=a.get("pos"), vel=a.get("vel"), replica=self.replica,
