@@ -191,7 +191,6 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
                d["cell_crossings"] = c.cell_crossings;
                d["invalid_events"] = c.invalid_events;
                d["tc_elastic"] = c.tc_elastic;
-               d["overlap_now"] = c.overlap_now;
                d["receding_skip"] = c.receding_skip;
                d["rescales"] = c.rescales;
                d["renormalisations"] = c.renormalisations;

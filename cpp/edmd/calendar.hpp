@@ -57,8 +57,6 @@ class Calendar {
     pf_stride_[a] = stride;
     if (a + 1 > n_pf_) n_pf_ = a + 1;
   }
-  double dt() const { return dt_; }
-  int nbuckets() const { return nb_; }
   std::size_t bytes() const {
     return head_.capacity() * 4 + node_.capacity() * sizeof(Node) + now_.capacity() * 4;
   }

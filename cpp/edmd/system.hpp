@@ -56,7 +56,6 @@ struct Counters {
   uint64_t cell_crossings = 0;
   uint64_t invalid_events = 0;
   uint64_t tc_elastic = 0;
-  uint64_t overlap_now = 0;     // overlapping and approaching: collided at once
   uint64_t receding_skip = 0;   // popped collision no longer approaching (round-off)
   uint64_t rescales = 0;
   uint64_t renormalisations = 0;
