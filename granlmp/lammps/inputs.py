@@ -96,6 +96,8 @@ class Design:
     ncontact: int
     ds_rescale: float  # s between rescales (rescaled cooling), 0 for free cooling
     notes: list[str] = field(default_factory=list)
+    # lattice placement: (name, cell counts per axis) of granlmp.initial.best_lattice
+    lattice: tuple[str, tuple[int, ...]] | None = None
 
     @property
     def n_total(self) -> int:
@@ -217,8 +219,10 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
         placement = "random" if random_ok else "lattice"
     if placement not in ("random", "lattice"):
         raise ValueError(f"placement must be 'random' or 'lattice', got {placement!r}")
+    lattice = None
     if placement == "lattice":
-        _, _, a = best_lattice(d, scene.n_particles + n_imp, L)
+        name, counts, a = best_lattice(d, scene.n_particles + n_imp, L)
+        lattice = (name, counts)
         need = max(1.0, s0) * (1.0 + 1e-6)
         if a < need:
             raise LammpsSettingsError(
@@ -236,7 +240,8 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
         box_length=L, number_density=n, ell=ell, chi=chi_c, omega_e=omega_e, tau=tau, tc=tc,
         dt=dt, zeta_star=zeta, pair_style=style, pairs=pairs, placement=placement,
         seeds=_seeds(scene.seed, replica), nevery=max(1, round(1.0 / (3.0 * dt_over_tc))),
-        ncontact=max(1, round(1.0 / dt_over_tc)), ds_rescale=ds_rescale, notes=notes)
+        ncontact=max(1, round(1.0 / dt_over_tc)), ds_rescale=ds_rescale, notes=notes,
+        lattice=lattice)
 
 
 def _f(x: float) -> str:
@@ -261,7 +266,8 @@ def _placement_block(ds: Design) -> str:
     # rectangular; cell counts per axis chosen for the largest nearest-neighbour distance),
     # as a LAMMPS custom lattice whose cell sides tile the box exactly. In lj units the
     # scale is the site density: nbasis per cell volume keeps the given cell (in sigma).
-    name, counts, _ = best_lattice(ds.dim, ntot, ds.box_length)
+    assert ds.lattice is not None
+    name, counts = ds.lattice
     basis = lattice_basis(ds.dim, name)
     cell = [ds.box_length / c for c in counts] + ([1.0] if ds.dim == 2 else [])
     vec = (f"a1 {_f(cell[0])} 0 0 a2 0 {_f(cell[1])} 0 a3 0 0 {_f(cell[2])}")
