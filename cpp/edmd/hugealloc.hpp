@@ -11,8 +11,8 @@
 
 namespace edmd {
 
-// A load whose value is unused. Unlike a software prefetch, which measured here is dropped
-// when the address misses the TLB, it brings in the translation and the cache line.
+// A load whose value is unused: it holds the core until the line is in. In the event loop
+// at N = 1e6 one of these before the prefetches beat prefetches alone (see system_events).
 inline void touch(const void* p) { (void)*(const volatile char*)p; }
 
 template <class T>

@@ -17,8 +17,8 @@
 //    of the kept pairs only;
 //  * software pipeline: while an event is processed, the next one's partner and the cell
 //    heads it will read (for a crossing: the slab beyond the new cell) are requested; beyond
-//    the last-level cache (large) one real load per array goes first, because prefetches
-//    to an address not in the TLB were measured to be dropped;
+//    the last-level cache (large) one real load per array goes first, then prefetches
+//    (measured: prefetches alone gain nothing there; why is open, see README);
 //  * the collision rule is Eq. (2.1) of the paper with a restitution per species pair;
 //  * rescaled HCS mode: physical velocities are lambda * stored ones and the stored dynamics
 //    runs in tau with dt = dtau / lambda; a global velocity rescale is lambda *= f, O(1),
