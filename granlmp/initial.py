@@ -87,11 +87,11 @@ def _min_image(d: np.ndarray, box: float) -> np.ndarray:
     return d - box * np.round(d / box)
 
 
-def _place_on_lattice(sites: np.ndarray, nn: float, n_fluid: int, n_imp: int, box: float,
-                      size_ratio: float, rng: np.random.Generator) -> np.ndarray | None:
-    """Impurities on random sites (no impurity-impurity overlap; fluid sites within the
-    fluid-impurity contact distance removed), then fluid particles on n_fluid of the free
-    sites. None when the lattice has too few usable sites."""
+def _impurity_sites(sites: np.ndarray, nn: float, n_imp: int, box: float, size_ratio: float,
+                    rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray] | None:
+    """Impurities on random sites (no impurity-impurity overlap); returns their positions
+    and the mask of the sites left free for the fluid (those farther than the
+    fluid-impurity contact distance from every impurity), or None when the sites run out."""
     dim = sites.shape[1]
     sig_fi = 0.5 * (1.0 + size_ratio)
     free = np.ones(len(sites), dtype=bool)
@@ -114,11 +114,26 @@ def _place_on_lattice(sites: np.ndarray, nn: float, n_fluid: int, n_imp: int, bo
             break
         else:
             return None  # sites exhausted before every impurity found a place
-    idx = np.flatnonzero(free)
-    if len(idx) < n_fluid:
-        return None
-    chosen = rng.choice(idx, size=n_fluid, replace=False)
-    return np.concatenate([sites[np.sort(chosen)], np.array(imp_pos).reshape(-1, dim)])
+    return np.array(imp_pos).reshape(-1, dim), free
+
+
+def impurity_lattice(dim: int, n_fluid: int, n_imp: int, box: float, size_ratio: float,
+                     rng: np.random.Generator,
+                     ) -> tuple[str, tuple[int, ...], np.ndarray, np.ndarray, np.ndarray] | None:
+    """The lattice a start with impurities uses: its name, cell counts and sites, the
+    impurity positions (n_imp, dim) on sites, and the mask of sites free for the fluid (at
+    least n_fluid of them). Ever denser lattices are tried until the impurities fit; None when
+    no lattice without fluid-fluid overlaps can hold them."""
+    for extra in range(0, 40):
+        n_sites = int(math.ceil((n_fluid + n_imp) * (1.0 + 0.05 * extra))) + extra
+        name, counts, nn = best_lattice(dim, n_sites, box)
+        if nn < 1.0 * (1 + 1e-9):
+            return None  # nearest neighbours would overlap: no denser lattice can work
+        sites = lattice_sites(dim, name, counts, box)
+        placed = _impurity_sites(sites, nn, n_imp, box, size_ratio, rng)
+        if placed is not None and int(placed[1].sum()) >= n_fluid:
+            return name, counts, sites, placed[0], placed[1]
+    return None
 
 
 def initial_configuration(
@@ -128,16 +143,11 @@ def initial_configuration(
     """Positions (n, dim) without overlaps and Maxwellian velocities at T = 1 (Eq. 2.17)
     with zero total momentum; impurities are the last ``n_imp`` rows."""
     pos = None
-    for extra in range(0, 40):
-        # Ever more lattice sites (denser lattices) until the impurities fit.
-        n_sites = int(math.ceil((n_fluid + n_imp) * (1.0 + 0.05 * extra))) + extra
-        name, counts, nn = best_lattice(dim, n_sites, box)
-        if nn < 1.0 * (1 + 1e-9):
-            break  # nearest neighbours would overlap: no denser lattice can work
-        pos = _place_on_lattice(lattice_sites(dim, name, counts, box), nn, n_fluid, n_imp,
-                                box, size_ratio, rng)
-        if pos is not None:
-            break
+    plan = impurity_lattice(dim, n_fluid, n_imp, box, size_ratio, rng)
+    if plan is not None:
+        _, _, sites, imp_pos, free = plan
+        chosen = rng.choice(np.flatnonzero(free), size=n_fluid, replace=False)
+        pos = np.concatenate([sites[np.sort(chosen)], imp_pos])
     if pos is None:
         raise ValueError(
             "cannot build an overlap-free initial lattice for this scene "

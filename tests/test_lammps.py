@@ -183,6 +183,12 @@ def test_input_file_runs_with_lmp(tmp_path, kw):
     dict(dim=3, n_particles=700, packing_fraction=0.49),
     dict(dim=2, n_particles=500, packing_fraction=0.65,
          tracers=dict(kind="impurity", count=3, size_ratio=1.05)),
+    # impurities wider than the lattice spacing (refused before): fluid sites within
+    # contact of an impurity are left empty, periodic images included
+    dict(dim=3, n_particles=1200, packing_fraction=0.3,
+         tracers=dict(kind="impurity", count=2, size_ratio=2.5)),
+    dict(dim=2, n_particles=500, packing_fraction=0.6,
+         tracers=dict(kind="impurity", count=2, size_ratio=1.5)),
 ])
 def test_dense_lattice_start_without_overlaps(kw):
     from granlmp.lammps.inputs import render_input, setup_part
@@ -224,8 +230,8 @@ def test_bad_settings_fail_early():
         design(_scene(lammps={"tc_over_tau": 0.02},
                       tracers=dict(kind="impurity", count=1, mass_ratio=1e-3)))
     with pytest.raises(LammpsSettingsError, match="packing_fraction.*lattice"):
-        design(_scene(dim=2, packing_fraction=0.6,
-                      tracers=dict(kind="impurity", count=2, size_ratio=1.5)))
+        design(_scene(n_particles=1000, packing_fraction=0.45,  # no lattice holds them
+                      tracers=dict(kind="impurity", count=100, size_ratio=1.5)))
     with pytest.raises(LammpsSettingsError, match="replica"):
         design(_scene(), replica=-1)
     with pytest.raises(SceneError, match="pair_style"):

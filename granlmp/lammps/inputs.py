@@ -21,6 +21,7 @@ costs exp(zeta* s_max/2) times more steps per unit s at its end than at its star
 
 from __future__ import annotations
 
+import itertools
 import math
 import warnings
 from collections.abc import Callable
@@ -31,7 +32,7 @@ from typing import Any
 import numpy as np
 
 import granlmp
-from granlmp.initial import best_lattice, lattice_basis
+from granlmp.initial import best_lattice, impurity_lattice, lattice_basis, lattice_sites
 from granlmp.scene import Scene, SceneWarning
 from granlmp.theory import chi, enskog_frequency, time_of_collision_number, zeta_star
 
@@ -98,6 +99,9 @@ class Design:
     notes: list[str] = field(default_factory=list)
     # lattice placement: (name, cell counts per axis) of granlmp.initial.best_lattice
     lattice: tuple[str, tuple[int, ...]] | None = None
+    # lattice placement with impurities: their sites (n_imp, dim), chosen from the seed as
+    # the event-driven engine chooses them (granlmp.initial.impurity_lattice)
+    impurity_sites: np.ndarray | None = None
 
     @property
     def n_total(self) -> int:
@@ -220,15 +224,28 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
     if placement not in ("random", "lattice"):
         raise ValueError(f"placement must be 'random' or 'lattice', got {placement!r}")
     lattice = None
-    if placement == "lattice":
-        name, counts, a = best_lattice(d, scene.n_particles + n_imp, L)
+    imp_sites = None
+    seeds = _seeds(scene.seed, replica)
+    if placement == "lattice" and n_imp == 0:
+        name, counts, a = best_lattice(d, scene.n_particles, L)
         lattice = (name, counts)
-        need = max(1.0, s0) * (1.0 + 1e-6)
-        if a < need:
+        if a < 1.0 + 1e-6:
             raise LammpsSettingsError(
                 "packing_fraction",
-                f"a lattice start needs a spacing >= {need:.4g} sigma, the box gives {a:.4g}; "
-                f"lower packing_fraction or tracers.size_ratio")
+                f"a lattice start needs a spacing >= 1 sigma, the box gives {a:.4g}; "
+                "lower packing_fraction")
+    elif placement == "lattice":
+        # Impurities on random sites, fluid sites within contact of one left empty, as in
+        # the event-driven engine's start (so a large impurity needs no wide lattice).
+        plan = impurity_lattice(d, scene.n_particles, n_imp, L, s0,
+                                np.random.default_rng(seeds[2]))
+        if plan is None:
+            raise LammpsSettingsError(
+                "packing_fraction",
+                f"no overlap-free lattice start holds {n_imp} impurities of size_ratio "
+                f"{s0:g} among {scene.n_particles} fluid particles at this packing; lower "
+                "packing_fraction or tracers.size_ratio")
+        lattice, imp_sites = (plan[0], plan[1]), plan[3]
 
     ds_rescale = 0.0
     if scene.cooling == "rescaled":
@@ -239,9 +256,9 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
         scene=scene, replica=replica, dim=d, n_fluid=scene.n_particles, n_imp=n_imp,
         box_length=L, number_density=n, ell=ell, chi=chi_c, omega_e=omega_e, tau=tau, tc=tc,
         dt=dt, zeta_star=zeta, pair_style=style, pairs=pairs, placement=placement,
-        seeds=_seeds(scene.seed, replica), nevery=max(1, round(1.0 / (3.0 * dt_over_tc))),
+        seeds=seeds, nevery=max(1, round(1.0 / (3.0 * dt_over_tc))),
         ncontact=max(1, round(1.0 / dt_over_tc)), ds_rescale=ds_rescale, notes=notes,
-        lattice=lattice)
+        lattice=lattice, impurity_sites=imp_sites)
 
 
 def _f(x: float) -> str:
@@ -278,12 +295,49 @@ def _placement_block(ds: Design) -> str:
              f"lattice         custom {_f(len(basis) / math.prod(cell))} {vec} {bas} "
              f"origin {origin}",
              "create_atoms    1 box"]
-    ndel = len(basis) * math.prod(counts) - ntot
+    if ds.impurity_sites is None:
+        ndel = len(basis) * math.prod(counts) - ntot
+        if ndel > 0:
+            lines.append(f"delete_atoms    random count {ndel} yes all NULL ${{seedpos}} "
+                         "compress yes")
+        return "\n".join(lines)
+    return "\n".join(lines + _impurity_lines(ds, s0))
+
+
+def _impurity_lines(ds: Design, s0: float) -> list[str]:
+    """Impurities on their sites: the fluid sites within the fluid-impurity contact
+    distance of one are deleted (periodic images included, as spheres), the surplus fluid
+    sites at random, then the impurities are created."""
+    assert ds.impurity_sites is not None and ds.lattice is not None
+    L, dim = ds.box_length, ds.dim
+    r = 0.5 * (1.0 + s0) * (1.0 + 1e-9)
+    sites = lattice_sites(dim, *ds.lattice, L)
+    near = np.zeros(len(sites), dtype=bool)
+    regions: list[str] = []
+    lines = []
+    for p in ds.impurity_sites:
+        d = sites - p
+        d -= L * np.round(d / L)
+        near |= np.sqrt((d**2).sum(axis=1)) <= r
+        for shift in itertools.product((-L, 0.0, L), repeat=dim):
+            c = p + np.array(shift)
+            if np.all((c > -r) & (c < L + r)):  # this image reaches into the box
+                regions.append(f"imp{len(regions)}")
+                xyz = " ".join(_f(x) for x in (*c, 0.0)[:3])
+                lines.append(f"region          {regions[-1]} sphere {xyz} {_f(r)} units box")
+    ndel = len(sites) - int(near.sum()) - ds.n_fluid
+    if ndel < 0:  # only if a site sits within round-off of the contact distance
+        raise LammpsSettingsError("tracers.size_ratio",
+                                  f"{s0:g} leaves too few lattice sites; change it slightly")
+    lines.insert(0, "# impurity sites: fluid sites within (sigma + sigma0)/2 of one deleted")
+    lines.append(f"region          impzone union {len(regions)} {' '.join(regions)}")
+    lines.append("delete_atoms    region impzone compress no")
     if ndel > 0:
         lines.append(f"delete_atoms    random count {ndel} yes all NULL ${{seedpos}} compress yes")
-    if ds.n_imp:
-        lines.append(f"set             group all type/subset 2 ${{nimp}} {ds.seeds[2]}")
-    return "\n".join(lines)
+    for p in ds.impurity_sites:
+        lines.append("create_atoms    2 single " + " ".join(_f(x) for x in (*p, 0.0)[:3])
+                     + " units box")
+    return lines
 
 
 def pair_commands(ds: Design, value: Callable[[PairContact, str], str],
