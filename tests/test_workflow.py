@@ -83,3 +83,13 @@ def test_compare_two_engines_table_and_cache(tmp_path, fake_engine):
     table2, _ = compare_scene(scene(), tmp_path, ["edmd", "lammps"], progress=False)
     assert len(fake_engine) == n
     assert table2["engines"]["lammps"]["D_einstein"] == table["engines"]["lammps"]["D_einstein"]
+
+
+def test_error_basis_warns_unless_replicas():
+    from granlmp.workflow.report import error_basis
+
+    assert error_basis({"block_kind": "replicas", "n_blocks": 4}) == "4 replicas"
+    one = error_basis({"block_kind": "tracers", "n_blocks": 8, "n_replicas": 1})
+    assert one.startswith("8 tracer groups of 1 replica") and "n_replicas >= 4" in one
+    assert "time blocks" in error_basis({"block_kind": "time", "n_blocks": 3, "n_replicas": 2})
+    assert error_basis({}) == "-"

@@ -21,6 +21,20 @@ def ratio(a: Any, b: Any) -> str:
     return f"{a / b:.4f}"
 
 
+def error_basis(res: dict[str, Any]) -> str:
+    """What the error bars were computed from, with a caution where they run low: groups
+    of tracers (or time blocks) of fewer than 4 replicas miss the fluctuations of the
+    box's collective modes (measured, README "Analysis": up to 2.9x low at packing 0.45)."""
+    kind, nb = res.get("block_kind"), res.get("n_blocks")
+    if kind is None:
+        return "-"
+    if kind == "replicas":
+        return f"{nb} replicas"
+    return (f"{nb} {'tracer groups' if kind == 'tracers' else 'time blocks'} of "
+            f"{res.get('n_replicas', 1)} replica(s): can be too small in dense or "
+            "near-unstable boxes; use n_replicas >= 4")
+
+
 def result_rows(res: dict[str, Any]) -> list[tuple[str, Any]]:
     """Human-readable rows of one results dictionary."""
     h = res.get("homogeneity", {})
@@ -41,6 +55,7 @@ def result_rows(res: dict[str, Any]) -> list[tuple[str, Any]]:
         ("collisions per particle", res["collisions_per_particle"]),
         ("homogeneous", f"{h.get('homogeneous')} (flags: {', '.join(h.get('flags', [])) or '-'})"),
         ("diffusive regime reached", res.get("diffusive", True)),
+        ("error bars from", error_basis(res)),
         ("wall / cpu s", f"{res['wall_s']:.3g} / {res['cpu_s']:.3g}"),
     ]
     return rows
