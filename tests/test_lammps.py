@@ -215,6 +215,38 @@ def test_dense_lattice_start_without_overlaps(kw):
         assert np.all(r >= 0.5 * (diam[i] + diam[i + 1:]) - 1e-9), i
 
 
+def test_impurity_at_a_box_corner_clears_its_periodic_images():
+    # The sphere regions that empty the fluid sites around an impurity must include its
+    # periodic images: put one on the site nearest a corner, where its contact sphere
+    # reaches across three faces.
+    import dataclasses
+
+    from granlmp.initial import lattice_sites
+    from granlmp.lammps.inputs import render_input, setup_part
+    from granlmp.lammps.loader import new_lammps
+
+    sc = _scene(n_particles=1200, packing_fraction=0.3,
+                tracers=dict(kind="impurity", count=1, size_ratio=2.5))
+    ds = design(sc)
+    L = sc.box_length
+    sites = lattice_sites(3, *ds.lattice, L)
+    corner = sites[np.argmin((sites**2).sum(1))]
+    assert np.all(corner < 0.5 * (1 + sc.size_ratio))  # its contact sphere crosses 3 faces
+    ds = dataclasses.replace(ds, impurity_sites=corner[None, :])
+    lmp = new_lammps(omp_threads=1)
+    try:
+        lmp.commands_string(setup_part(render_input(ds)))
+        n = int(lmp.get_natoms())
+        x = np.ctypeslib.as_array(lmp.gather_atoms("x", 1, 3)).reshape(n, 3)
+        typ = np.ctypeslib.as_array(lmp.gather_atoms("type", 0, 1)).copy()
+    finally:
+        lmp.close()
+    assert n == sc.n_total and (typ == 2).sum() == 1
+    d = x[typ == 1] - x[typ == 2]
+    d -= L * np.round(d / L)
+    assert np.sqrt((d**2).sum(1)).min() >= 0.5 * (1 + sc.size_ratio) - 1e-9
+
+
 def test_template_found_from_package():
     p = lmp_inputs.template_path()
     assert p.name == lmp_inputs.TEMPLATE_NAME and p.is_file()
