@@ -73,7 +73,7 @@ def test_compare_two_engines_table_and_cache(tmp_path, fake_engine):
 
     table, text = compare_scene(scene(), tmp_path, ["edmd", "lammps"], progress=False)
     assert sorted(set(fake_engine)) == [("edmd", 0), ("edmd", 1), ("lammps", 0), ("lammps", 1)]
-    for label in ("D* Einstein", "D* Green-Kubo", "homogeneous"):
+    for label in ("D* Einstein", "D* Green-Kubo", "homogeneous", "error bars from"):
         assert f"| {label} |" in text
     # same synthetic trajectories for both "engines": no difference at all
     assert table["D_einstein_difference_sigma"] == pytest.approx(0.0, abs=1e-12)

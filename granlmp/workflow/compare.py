@@ -9,7 +9,7 @@ from typing import Any
 from granlmp.analysis import DiffusionAnalysis
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
-from granlmp.workflow.report import pm, ratio
+from granlmp.workflow.report import error_basis, pm, ratio
 from granlmp.workflow.run import analyse_scene, trajectory_path
 
 
@@ -65,6 +65,8 @@ def compare_scene(scene: Scene, out: Path, engines: list[str], force: bool = Fal
     row("cpu s", [f"{results[e]['cpu_s']:.3g}" for e in engines], "-")
     # D* of either engine means what the theory means only in a homogeneous window
     row("homogeneous", [_homogeneous(results[e]) for e in engines], "assumed")
+    # The combined sigma below is only as good as these bars (README "Analysis")
+    row("error bars from", [error_basis(results[e]) for e in engines], "-")
     table: dict[str, Any] = {"engines": results, "plots": plots}
     if len(engines) == 2:
         a, b = results[engines[0]], results[engines[1]]
