@@ -59,3 +59,20 @@ def test_structure_factor_zero_is_the_compressibility_of_the_equation_of_state()
             h = 1e-6
             d_nz = ((eta + h) * z[dim](eta + h) - (eta - h) * z[dim](eta - h)) / (2 * h)
             assert abs(structure_factor_zero(dim, eta) * d_nz - 1) < 1e-7
+
+
+def test_large_impurities_are_not_taken_for_clusters():
+    """Big impurities raise S(k_min) of a homogeneous mixture above 3 S(0) of the fluid;
+    with their excluded-volume term in the reference a stable box is not flagged, and the
+    term (an upper estimate) exceeds the measured excess."""
+    from granlmp.analysis.homogeneity import CLUSTER_FACTOR, impurity_structure_term
+
+    sc = _scene(dim=2, n_particles=600, packing_fraction=0.6, alpha=0.99, cooling="rescaled",
+                s_equilibrate=2.0, s_max=6.0, sample_interval=0.02,
+                tracers={"kind": "impurity", "count": 4, "size_ratio": 3.0})
+    rep = homogeneity_report([run(sc)])
+    assert rep["L_over_L_shear"] < 1 and rep["L_over_L_clustering"] < 1
+    assert rep["structure_factor_kmin_mean"] > CLUSTER_FACTOR * rep["structure_factor_zero"]
+    assert "clustering" not in rep["flags"], rep
+    excess = rep["structure_factor_kmin_mean"] - rep["structure_factor_zero"]
+    assert 0 < excess < impurity_structure_term(sc) == rep["structure_factor_impurities"]

@@ -24,6 +24,12 @@ sample (see :mod:`granlmp.trajectory`):
   equation of state (:func:`structure_factor_zero`); clustering makes
   S(k_min) grow far above it. We flag a window mean above ``CLUSTER_FACTOR`` = 3
   times that value (its single-sample fluctuation is of order 100%/sqrt(d)).
+  Impurities larger than the fluid particles raise S(k_min) of a homogeneous mixture
+  too: each one is a hole in the fluid, of the size of its fluid-impurity contact sphere,
+  filled by a single particle (:func:`impurity_structure_term`). Without that term four
+  sigma0 = 2.5 impurities among 1200 spheres at packing 0.3, alpha = 0.95 (predicted
+  stable) were flagged as clustering in both engines: S(k_min) = 0.22 and 0.28 (means of
+  4 replicas, one above 3 S(0)) with S(0) = 0.098; the term, an upper estimate, is 0.40.
 """
 
 from __future__ import annotations
@@ -32,6 +38,7 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy import special
 
 from granlmp.theory.contact import structure_factor_zero
 from granlmp.trajectory import Trajectory
@@ -47,6 +54,30 @@ def transverse_threshold(l_over_lc: float) -> float:
         return 2.0
     r = 1.0 / (1.0 - l_over_lc**2) if l_over_lc < 1 else math.inf
     return 2.0 * min(r, R_CAP)
+
+
+def impurity_structure_term(scene: Any) -> float:
+    """Excess of the all-particle S(k_min) of a homogeneous mixture due to its impurities.
+
+    Each impurity excludes the fluid from its contact sphere (radius R = (sigma + sigma0)/2,
+    volume v) and stands in it as one particle, so at k = 2 pi/L it adds
+    (1 - n v F(kR))^2 per particle to S(k), F the form factor of the sphere (disk in 2D).
+    Impurity positions are taken as uncorrelated and the hole as sharp: the fluid's
+    contact shell partly refills it, so this overestimates (measured excess: 25-60% of it),
+    which errs towards not flagging a mixture as clustering.
+    """
+    n_imp = int(scene.n_impurities)
+    if n_imp == 0:
+        return 0.0
+    r = 0.5 * (1.0 + float(scene.size_ratio))
+    q = 2.0 * math.pi / scene.box_length * r
+    if scene.dim == 3:
+        v = 4.0 / 3.0 * math.pi * r**3
+        f = 3.0 * (math.sin(q) - q * math.cos(q)) / q**3
+    else:
+        v = math.pi * r**2
+        f = 2.0 * float(special.j1(q)) / q
+    return n_imp * (1.0 - scene.number_density * v * f) ** 2 / scene.n_total
 
 
 def homogeneity_report(trajectories: list[Trajectory]) -> dict[str, Any]:
@@ -79,7 +110,9 @@ def homogeneity_report(trajectories: list[Trajectory]) -> dict[str, Any]:
         s0 = structure_factor_zero(scene.dim, scene.packing_fraction)
         out["structure_factor_kmin_mean"] = float(np.mean(sk))
         out["structure_factor_zero"] = s0
-        if max(sk) > CLUSTER_FACTOR * s0:
+        s_imp = impurity_structure_term(scene)
+        out["structure_factor_impurities"] = s_imp
+        if max(sk) > CLUSTER_FACTOR * (s0 + s_imp):
             flags.append("clustering")
     out["predicted_unstable"] = any(out.get(f"L_over_L_{m}", 0.0) >= 1.0
                                     for m in ("shear", "clustering"))

@@ -16,7 +16,7 @@ from granlmp.trajectory import Trajectory
 
 # Bumped whenever the analysis of unchanged trajectories would give other numbers, so
 # cached results are re-analysed (from the kept trajectories, without a rerun).
-ANALYSIS_VERSION = 9  # 9: observables honoured (unobserved parts null); 8: D_fe corrected
+ANALYSIS_VERSION = 10  # 10: impurity term in the clustering test; 9: observables honoured
 
 # Keys scripts may rely on (issue: shared analysis).
 RESULT_KEYS = (
