@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 
 import granlmp
-from granlmp.initial import best_lattice, impurity_lattice, lattice_basis, lattice_sites
+from granlmp.initial import best_lattice, impurity_lattice, lattice_basis
 from granlmp.scene import Scene, SceneWarning
 from granlmp.theory import chi, enskog_frequency, time_of_collision_number, zeta_star
 
@@ -306,34 +306,25 @@ def _placement_block(ds: Design) -> str:
 
 def _impurity_lines(ds: Design, s0: float) -> list[str]:
     """Impurities on their sites: the fluid sites within the fluid-impurity contact
-    distance of one are deleted (periodic images included, as spheres), the surplus fluid
-    sites at random, then the impurities are created."""
-    assert ds.impurity_sites is not None and ds.lattice is not None
+    distance of one are deleted (periodic images included, as spheres), then as many
+    other fluid sites at random as leave n_fluid (counted by LAMMPS itself, so the input
+    needs no count of what the spheres removed), then the impurities are created."""
+    assert ds.impurity_sites is not None
     L, dim = ds.box_length, ds.dim
     r = 0.5 * (1.0 + s0) * (1.0 + 1e-9)
-    sites = lattice_sites(dim, *ds.lattice, L)
-    near = np.zeros(len(sites), dtype=bool)
+    lines = ["# impurity sites: fluid sites within (sigma + sigma0)/2 of one deleted"]
     regions: list[str] = []
-    lines = []
     for p in ds.impurity_sites:
-        d = sites - p
-        d -= L * np.round(d / L)
-        near |= np.sqrt((d**2).sum(axis=1)) <= r
         for shift in itertools.product((-L, 0.0, L), repeat=dim):
             c = p + np.array(shift)
             if np.all((c > -r) & (c < L + r)):  # this image reaches into the box
                 regions.append(f"imp{len(regions)}")
                 xyz = " ".join(_f(x) for x in (*c, 0.0)[:3])
                 lines.append(f"region          {regions[-1]} sphere {xyz} {_f(r)} units box")
-    ndel = len(sites) - int(near.sum()) - ds.n_fluid
-    if ndel < 0:  # only if a site sits within round-off of the contact distance
-        raise LammpsSettingsError("tracers.size_ratio",
-                                  f"{s0:g} leaves too few lattice sites; change it slightly")
-    lines.insert(0, "# impurity sites: fluid sites within (sigma + sigma0)/2 of one deleted")
-    lines.append(f"region          impzone union {len(regions)} {' '.join(regions)}")
-    lines.append("delete_atoms    region impzone compress no")
-    if ndel > 0:
-        lines.append(f"delete_atoms    random count {ndel} yes all NULL ${{seedpos}} compress yes")
+    lines += [f"region          impzone union {len(regions)} {' '.join(regions)}",
+              "delete_atoms    region impzone compress no",
+              "variable        nsurplus equal count(all)-${nfluid}",
+              "delete_atoms    random count ${nsurplus} yes all NULL ${seedpos} compress yes"]
     for p in ds.impurity_sites:
         lines.append("create_atoms    2 single " + " ".join(_f(x) for x in (*p, 0.0)[:3])
                      + " units box")
