@@ -220,7 +220,6 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
     d = ds.dim
     L = ds.box_length
     overlap_max = float(sc.lammps_setting("overlap_max"))
-    sigma_min = min(p.sigma for p in ds.active_pairs)
     atoms = Atoms(lmp)
     typ = atoms.gather("type", 0, 1).copy()
     m = atoms.gather("rmass", 1, 1).copy()
@@ -360,7 +359,7 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         fext = max(abs(float(lmp.extract_fix("fext", 0, 1, 2))),
                    abs(float(lmp.extract_fix("fext", 0, 1, 3))))
         state["max_fext"] = max(state["max_fext"], fext)
-        ov = fext / ds.kn_min / sigma_min
+        ov = fext / ds.kn_min / ds.sigma_min
         if ov > overlap_max:
             raise fail(f"largest overlap estimate {ov:.3g} contact distances exceeds "
                        f"lammps.overlap_max = {overlap_max:g} at step {state['step']} "

@@ -113,6 +113,10 @@ class Design:
         return math.sqrt(2.0) * self.dt / self.ell
 
     @property
+    def sigma_min(self) -> float:
+        return min(p.sigma for p in self.active_pairs)
+
+    @property
     def kn_min(self) -> float:
         return min(p.kn for p in self.active_pairs)
 

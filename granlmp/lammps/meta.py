@@ -17,7 +17,6 @@ def finish_meta(counters: dict[str, int], state: dict[str, Any], wall0: float,
     wall = time.perf_counter() - wall0 + float(state.get("wall_prev", 0.0))
     cpu = time.process_time() - cpu0 + float(state.get("cpu_prev", 0.0))
     fext = state.get("max_fext", 0.0)
-    sigma_min = min(p.sigma for p in ds.active_pairs)
     loop = float(state.get("loop_wall", 0.0))
     out = {
         "wall_s": wall, "cpu_s": cpu,
@@ -30,7 +29,7 @@ def finish_meta(counters: dict[str, int], state: dict[str, Any], wall0: float,
         "t_equilibrate": state.get("t_zero"),
         "max_force_component": fext,
         "max_overlap": fext / ds.kn_min,
-        "max_overlap_fraction": fext / ds.kn_min / sigma_min,
+        "max_overlap_fraction": fext / ds.kn_min / ds.sigma_min,
         "max_overlap_method": ("largest |F_a| (fix ave/histo of fx fy fz every nevery steps) / "
                                "k_n of the softest pair. For one contact along an axis an upper "
                                "bound: the damping force adds to k_n xi before the peak "
