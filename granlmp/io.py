@@ -71,18 +71,21 @@ def json_default(obj: Any) -> Any:
     raise TypeError(f"not JSON serialisable: {type(obj)}")
 
 
-def _finite_tree(obj: Any) -> Any:
+def finite_tree(obj: Any) -> Any:
+    """``obj`` with plain Python containers and numbers only (numpy values and paths as
+    :func:`json_default` converts them) and every non-finite float as None."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, dict):
-        return {k: _finite_tree(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_finite_tree(v) for v in obj]
-    return obj
+        return {k: finite_tree(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite_tree(v) for v in obj]
+    if obj is None or isinstance(obj, (str, int)):
+        return obj
+    return finite_tree(json_default(obj))
 
 
 def strict_json(obj: Any, indent: int | None = 2) -> str:
     """JSON that any parser reads: numpy values converted, NaN and infinities as null
     (Python's json would write the non-standard NaN / Infinity tokens)."""
-    tree = json.loads(json.dumps(obj, default=json_default))
-    return json.dumps(_finite_tree(tree), indent=indent, allow_nan=False)
+    return json.dumps(finite_tree(obj), indent=indent, allow_nan=False)

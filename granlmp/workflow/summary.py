@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import functools
-import math
 from typing import Any
 
 import numpy as np
@@ -11,6 +10,7 @@ import numpy as np
 from granlmp import __version__
 from granlmp.analysis import DiffusionAnalysis
 from granlmp.analysis.homogeneity import homogeneity_report
+from granlmp.io import finite_tree
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
 
@@ -41,13 +41,6 @@ def scene_theory(scene: Scene) -> dict[str, float]:
                         scene.mass_ratio, scene.size_ratio))
 
 
-def _finite(x: Any) -> Any:
-    """JSON has no NaN: missing error bars become None."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    return x
-
-
 def summarize(trajectories: list[Trajectory], engine: str,
               analysis: DiffusionAnalysis | None = None) -> dict[str, Any]:
     """Analyse ``trajectories`` (replicas of one Scene) and set them beside the theory."""
@@ -58,11 +51,11 @@ def summarize(trajectories: list[Trajectory], engine: str,
     th = scene_theory(scene)
     out: dict[str, Any] = {"engine": engine, "scene_key": scene.key(),
                            "code_version": __version__, "analysis_version": ANALYSIS_VERSION}
-    out.update({k: _finite(v) for k, v in r.scalars.items()})
+    out.update({k: finite_tree(v) for k, v in r.scalars.items()})
     out["D_theory"] = th["D"]
-    out["D_theory_sonine2"] = _finite(th.get("D_sonine2"))
+    out["D_theory_sonine2"] = finite_tree(th.get("D_sonine2"))
     if th.get("D_enskog") is not None:
-        out["D_theory_enskog"] = _finite(th["D_enskog"])
+        out["D_theory_enskog"] = finite_tree(th["D_enskog"])
     out["phi_theory"] = th["phi"]
     out["zeta_theory"] = th["zeta"]
     if th.get("zeta_a2") is not None:
@@ -75,7 +68,7 @@ def summarize(trajectories: list[Trajectory], engine: str,
     out["wall_s"] = float(sum(t.meta.get("wall_s", 0.0) for t in trajectories))
     out["cpu_s"] = float(sum(t.meta.get("cpu_s", 0.0) for t in trajectories))
     out["homogeneity"] = homogeneity_report(trajectories)
-    out["theory"] = {k: _finite(v) for k, v in th.items()}
+    out["theory"] = {k: finite_tree(v) for k, v in th.items()}
     out["engine_meta"] = trajectories[0].meta
     out["complete"] = all(t.complete for t in trajectories)
     return out
