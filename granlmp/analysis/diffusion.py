@@ -238,29 +238,27 @@ class DiffusionAnalysis:
             if v is not None else None
         return ms, ac, v2
 
+    @staticmethod
+    def _block(ms: Any, ac: Any, v2: Any, cols: Any, lags: int) -> tuple:
+        """One block from per-tracer arrays: the mean over tracer columns ``cols``."""
+        n = (ms if ms is not None else ac)[:, cols].shape[1]
+        return (ms[:, cols].mean(1) if ms is not None else None,
+                ac[:, cols].mean(1) if ac is not None else None,
+                float(v2[cols].mean()) if v2 is not None else None, lags, lags * n)
+
     def _tracer_blocks(self, q: list[np.ndarray] | None,
                        v: list[np.ndarray] | None) -> list[tuple]:
         ms, ac, v2 = self._per_tracer(q, v)                 # (M, n) per tracer
-        m = self.n_frames
         n = (ms if ms is not None else ac).shape[1]
-        groups = np.array_split(np.arange(n), self.n_blocks)
-        return [(ms[:, g].mean(1) if ms is not None else None,
-                 ac[:, g].mean(1) if ac is not None else None,
-                 float(v2[g].mean()) if v2 is not None else None, m, len(g) * m)
-                for g in groups]
+        return [self._block(ms, ac, v2, g, self.n_frames)
+                for g in np.array_split(np.arange(n), self.n_blocks)]
 
     def _replica_blocks(self, q: list[np.ndarray] | None,
                         v: list[np.ndarray] | None) -> list[tuple]:
-        out = []
-        for k in range(len(self.trajectories)):
-            ms, ac, v2 = self._per_tracer(None if q is None else [q[k]],
-                                          None if v is None else [v[k]])
-            n = (ms if ms is not None else ac).shape[1]
-            out.append((ms.mean(1) if ms is not None else None,
-                        ac.mean(1) if ac is not None else None,
-                        float(v2.mean()) if v2 is not None else None,
-                        self.n_frames, self.n_frames * n))
-        return out
+        return [self._block(*self._per_tracer(None if q is None else [q[k]],
+                                               None if v is None else [v[k]]),
+                            slice(None), self.n_frames)
+                for k in range(len(self.trajectories))]
 
     def _time_blocks(self, q: list[np.ndarray] | None, v: list[np.ndarray] | None,
                      n_blocks: int) -> list[tuple]:
@@ -269,14 +267,9 @@ class DiffusionAnalysis:
             raise ValueError(
                 f"n_blocks: {n_blocks} time blocks of {length} samples are too short; "
                 "use more tracers, replicas or samples")
-        out = []
-        for k in range(n_blocks):
-            ms, ac, v2 = self._per_tracer(q, v, slice(k * length, (k + 1) * length))
-            n = (ms if ms is not None else ac).shape[1]
-            out.append((ms.mean(1) if ms is not None else None,
-                        ac.mean(1) if ac is not None else None,
-                        float(v2.mean()) if v2 is not None else None, length, length * n))
-        return out
+        return [self._block(*self._per_tracer(q, v, slice(k * length, (k + 1) * length)),
+                            slice(None), length)
+                for k in range(n_blocks)]
 
     # -------------------------------------------------------------- windows
     def _fit_window(self, s: np.ndarray, omega1: float) -> tuple[float, float, bool]:
