@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -117,13 +118,20 @@ def _impurity_sites(sites: np.ndarray, nn: float, n_imp: int, box: float, size_r
     return np.array(imp_pos).reshape(-1, dim), free
 
 
+class LatticePlan(NamedTuple):
+    """A lattice start with impurities (see :func:`impurity_lattice`)."""
+
+    name: str
+    counts: tuple[int, ...]
+    sites: np.ndarray       # (n_sites, dim)
+    impurities: np.ndarray  # (n_imp, dim), on sites
+    free: np.ndarray        # mask of the sites the fluid may take (at least n_fluid)
+
+
 def impurity_lattice(dim: int, n_fluid: int, n_imp: int, box: float, size_ratio: float,
-                     rng: np.random.Generator,
-                     ) -> tuple[str, tuple[int, ...], np.ndarray, np.ndarray, np.ndarray] | None:
-    """The lattice a start with impurities uses: its name, cell counts and sites, the
-    impurity positions (n_imp, dim) on sites, and the mask of sites free for the fluid (at
-    least n_fluid of them). Ever denser lattices are tried until the impurities fit; None when
-    no lattice without fluid-fluid overlaps can hold them."""
+                     rng: np.random.Generator) -> LatticePlan | None:
+    """The lattice a start with impurities uses. Ever denser lattices are tried until the
+    impurities fit; None when no lattice without fluid-fluid overlaps can hold them."""
     for extra in range(0, 40):
         n_sites = int(math.ceil((n_fluid + n_imp) * (1.0 + 0.05 * extra))) + extra
         name, counts, nn = best_lattice(dim, n_sites, box)
@@ -132,7 +140,7 @@ def impurity_lattice(dim: int, n_fluid: int, n_imp: int, box: float, size_ratio:
         sites = lattice_sites(dim, name, counts, box)
         placed = _impurity_sites(sites, nn, n_imp, box, size_ratio, rng)
         if placed is not None and int(placed[1].sum()) >= n_fluid:
-            return name, counts, sites, placed[0], placed[1]
+            return LatticePlan(name, counts, sites, *placed)
     return None
 
 
@@ -145,9 +153,8 @@ def initial_configuration(
     pos = None
     plan = impurity_lattice(dim, n_fluid, n_imp, box, size_ratio, rng)
     if plan is not None:
-        _, _, sites, imp_pos, free = plan
-        chosen = rng.choice(np.flatnonzero(free), size=n_fluid, replace=False)
-        pos = np.concatenate([sites[np.sort(chosen)], imp_pos])
+        chosen = rng.choice(np.flatnonzero(plan.free), size=n_fluid, replace=False)
+        pos = np.concatenate([plan.sites[np.sort(chosen)], plan.impurities])
     if pos is None:
         raise ValueError(
             "cannot build an overlap-free initial lattice for this scene "

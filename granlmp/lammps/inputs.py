@@ -249,7 +249,7 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
                 f"no overlap-free lattice start holds {n_imp} impurities of size_ratio "
                 f"{s0:g} among {scene.n_particles} fluid particles at this packing; lower "
                 "packing_fraction or tracers.size_ratio")
-        lattice, imp_sites = (plan[0], plan[1]), plan[3]
+        lattice, imp_sites = (plan.name, plan.counts), plan.impurities
 
     ds_rescale = 0.0
     if scene.cooling == "rescaled":
