@@ -20,6 +20,7 @@ f1(w) = exp(-w^2)/sqrt(pi) is the one-component fluid Maxwellian.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from numpy.polynomial.legendre import leggauss
@@ -168,8 +169,6 @@ def D_fe(
         if abs(d_wide - d) <= CUTOFF_RTOL * abs(d_wide):
             return d_wide
         d = d_wide
-    import warnings
-
     warnings.warn(f"D_fe: Eq. 4.22 is not converged in the speed cut-off (D* {d:.4g} still "
                   f"changes by more than {CUTOFF_RTOL:g} when the cut-off grows from "
                   f"{cm / 1.5:.3g} to {cm:.3g}): its high-speed tail carries D*, which may "
