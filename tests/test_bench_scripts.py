@@ -9,7 +9,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_bench_edmd_json_one_scene():
-    r = subprocess.run([sys.executable, str(ROOT / "analysis" / "bench_edmd.py"), "--dim", "3",
+    r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_edmd.py"), "--dim", "3",
                         "--n", "1000", "--phi", "0.3", "--alpha", "0.9", "--collisions", "20000",
                         "--json"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
@@ -27,7 +27,7 @@ def test_bench_edmd_json_one_scene():
 
 def test_bench_edmd_rejects_bad_scene():
     for phi, msg in (("0.7", "--phi must be in"), ("0.6", "beyond freezing for --dim 3")):
-        r = subprocess.run([sys.executable, str(ROOT / "analysis" / "bench_edmd.py"), "--dim",
+        r = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_edmd.py"), "--dim",
                             "3", "--n", "1000", "--phi", phi, "--json"], capture_output=True,
                            text=True, timeout=120)
         assert r.returncode == 2 and msg in r.stderr and "Traceback" not in r.stderr, r.stderr

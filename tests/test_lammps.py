@@ -34,13 +34,11 @@ from granlmp.lammps.contact import (  # noqa: E402
     verlet_restitution,
 )
 
-REPO = Path(__file__).resolve().parents[1]
 LMP = Path(sys.executable).parent / "lmp"
 
 
 def _env_without_ld() -> dict[str, str]:
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     return env
 
 

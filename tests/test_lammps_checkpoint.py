@@ -32,7 +32,6 @@ from granlmp.lammps.checkpoint import (  # noqa: E402
     read_checkpoint,
 )
 
-REPO = Path(__file__).resolve().parents[1]
 
 # ~2-3 s of LAMMPS on one free core; the first periodic checkpoint (10 % of the 76
 # samples) appears after ~0.5 s; 8 tracers, so that run_scene can analyse it.
@@ -74,7 +73,6 @@ def _scene(**kw) -> Scene:
 
 def _env() -> dict[str, str]:
     env = dict(os.environ)
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     env["OMP_NUM_THREADS"] = "1"
     return env
 

@@ -30,7 +30,6 @@ pytest.importorskip("mpi4py")
 from granlmp.lammps import run  # noqa: E402
 from granlmp.trajectory import Trajectory  # noqa: E402
 
-REPO = Path(__file__).resolve().parents[1]
 MPIEXEC = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which(
     "mpiexec")
 
@@ -100,7 +99,6 @@ def _scene(**kw) -> Scene:
 
 def _mpirun(code: str, *args: str, cwd: Path) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1")
-    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     r = subprocess.run([MPIEXEC, "-n", "2", sys.executable, "-c", code, *args], cwd=cwd,
                        env=env, capture_output=True, text=True, timeout=180)
     lines = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]

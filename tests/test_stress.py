@@ -1,11 +1,11 @@
-"""Fast subset of analysis/stress.py: extremes either run cleanly or stop with a message."""
+"""Fast subset of benchmarks/stress.py: extremes either run cleanly or stop with a message."""
 
 import sys
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "analysis"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from stress import run_point  # noqa: E402
 
 POINTS = [

@@ -114,7 +114,7 @@ inline void System<D>::step(int i) {
   // became current; now request its partner and the heads of the cells it will read.
   // One real load per array (touch) first, then prefetches: prefetches alone measured no
   // effect at all at N = 1e6 (and -8% one event deeper). Not because prefetches fail on a
-  // TLB miss: analysis/memory_probe.cpp shows they work across 4 kB pages on this CPU.
+  // TLB miss: benchmarks/memory_probe.cpp shows they work across 4 kB pages on this CPU.
   // Small systems (in cache) skip both: their cost is not worth it there (-2 to -5% at
   // N = 1e4, +10 to +12% at N = 1e6).
   const int nx = queue.peek();

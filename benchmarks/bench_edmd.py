@@ -7,10 +7,10 @@ and the TC model uses tc = 1e-5 mean free times.
 
 Examples::
 
-    python analysis/bench_edmd.py                      # quick grid (a few minutes)
-    python analysis/bench_edmd.py --full               # N up to 1e6
-    python analysis/bench_edmd.py --dim 3 --n 10000 --phi 0.3 --alpha 0.9 --json
-    python analysis/bench_edmd.py --dim 3 --n 10000 --smallenburg /path/to/EDMD/Cell
+    python benchmarks/bench_edmd.py                      # quick grid (a few minutes)
+    python benchmarks/bench_edmd.py --full               # N up to 1e6
+    python benchmarks/bench_edmd.py --dim 3 --n 10000 --phi 0.3 --alpha 0.9 --json
+    python benchmarks/bench_edmd.py --dim 3 --n 10000 --smallenburg /path/to/EDMD/Cell
 """
 
 from __future__ import annotations

@@ -108,9 +108,9 @@ class Tracers:
 
 _LAMMPS_DEFAULTS: dict[str, Any] = {
     # Hookean contact time over the mean free time at T0 (softness error). Measured
-    # (analysis/bench_lammps.py, 4 seeds, N = 1000): the cooling rate relative to the
+    # (benchmarks/bench_lammps.py, 4 seeds, N = 1000): the cooling rate relative to the
     # event-driven engine is -0.5% at 1e-3, -1% at 3e-3, -2% at 1e-2, and D* differs by
-    # less than its 3% error at all three (analysis/bench_time_vs_error.py); 3e-3 is the
+    # less than its 3% error at all three (benchmarks/bench_time_vs_error.py); 3e-3 is the
     # cheapest within 1%, at a third of the cost of 1e-3.
     "tc_over_tau": 3.0e-3,
     # Time step over the contact time (integration error, first order in dt/t_c).

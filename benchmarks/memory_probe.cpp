@@ -7,7 +7,7 @@
 //              without and with a software prefetch 4 iterations ahead (does a prefetch to a
 //              page whose translation is not in the TLB still work?).
 // Standalone on purpose (no granlmp code):
-//   g++ -O2 -march=native analysis/memory_probe.cpp -o /tmp/memory_probe && /tmp/memory_probe
+//   g++ -O2 -march=native benchmarks/memory_probe.cpp -o /tmp/memory_probe && /tmp/memory_probe
 #include <sys/mman.h>
 
 #include <chrono>

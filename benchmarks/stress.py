@@ -19,7 +19,7 @@ contacts). Each point is classified:
 The goal is zero in the last column. ``--quick`` runs a handful of points (the fast
 subset lives in tests/test_stress.py).
 
-    python analysis/stress.py [--engine edmd|lammps|both] [--quick] [--json]
+    python benchmarks/stress.py [--engine edmd|lammps|both] [--quick] [--json]
 """
 
 from __future__ import annotations

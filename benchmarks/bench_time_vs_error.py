@@ -8,9 +8,9 @@ that scaling by running the event-driven engine at two lengths. For LAMMPS, ever
 (tc_over_tau, dt_over_tc) setting of the grid also gives the systematic difference
 from the event-driven (exact hard-sphere) value, in units of the combined error.
 
-    python analysis/bench_time_vs_error.py            # both scenes, default grid
-    python analysis/bench_time_vs_error.py --quick    # small, a few minutes
-    python analysis/bench_time_vs_error.py --json
+    python benchmarks/bench_time_vs_error.py            # both scenes, default grid
+    python benchmarks/bench_time_vs_error.py --quick    # small, a few minutes
+    python benchmarks/bench_time_vs_error.py --json
 
 Results are cached under --out (default runs/bench_time_vs_error), so a rerun only
 fills in what is missing.
@@ -30,7 +30,7 @@ REFERENCE = {"dim": 3, "n_particles": 500, "packing_fraction": 0.1, "alpha": 0.9
              "s_equilibrate": 3.0, "s_max": 10.0, "sample_interval": 0.02, "seed": 7}
 # Dense and strongly inelastic, in a box at 0.8 of the shear-instability length
 # (L_shear = 6.8 sigma at packing 0.3, alpha 0.7): a larger box grows vortices and D*
-# then measures them, not diffusion (see analysis/study_box_size.py).
+# then measures them, not diffusion (see benchmarks/study_box_size.py).
 DENSE = {"dim": 3, "n_particles": 94, "packing_fraction": 0.3, "alpha": 0.7,
          "s_equilibrate": 3.0, "s_max": 20.0, "sample_interval": 0.02, "seed": 7}
 

@@ -12,7 +12,7 @@ cooling (constant cost per unit s). For each (tc_over_tau, dt_over_tc) of a grid
 
 Usage::
 
-    PYTHONPATH=. python analysis/bench_lammps.py [--n 2000] [--s-max 2.0] [--json]
+    python benchmarks/bench_lammps.py [--n 2000] [--s-max 2.0] [--json]
         [--tc 1e-3,3e-3,1e-2] [--dt 0.02,0.05,0.1] [--plot runs/bench_lammps.png]
         [--save FILE.json]
 
@@ -22,7 +22,7 @@ serial, 2 OpenMP threads (lammps.omp_threads = 2, i.e. ``-pk omp 2 -sf omp``, gr
 and ``mpiexec -n 2`` (domain decomposition) - printing steps/s, wall and CPU time (all
 threads/ranks) of each and the load average before and after::
 
-    PYTHONPATH=. python analysis/bench_lammps.py --parallel [--n 10000] [--s-max 0.06]
+    python benchmarks/bench_lammps.py --parallel [--n 10000] [--s-max 0.06]
 """
 
 from __future__ import annotations

@@ -178,6 +178,10 @@ def cmd_lammps_input(a: argparse.Namespace) -> int:
 
 
 def cmd_lammps(a: argparse.Namespace) -> int:
+    if a.action == "input":
+        if not a.scene:
+            raise CliError("lammps input: SCENE.toml is required")
+        return cmd_lammps_input(a)
     from granlmp.lammps import calibrate
 
     scene = _load_scene(a.scene) if a.scene else Scene.from_toml(EXAMPLE_SCENE)
@@ -261,17 +265,22 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--json", action="store_true")
     d.set_defaults(func=cmd_demo)
 
-    li = sub.add_parser("lammps-input", help="write the LAMMPS input script of a Scene")
+    lm = sub.add_parser("lammps", help="LAMMPS tools: input, calibrate",
+                        description="'input SCENE.toml' writes the plain LAMMPS input of a "
+                        "Scene (run it with `lmp -in`); 'calibrate [SCENE.toml]' measures "
+                        "the stepped restitution against its target.")
+    lm.add_argument("action", choices=("input", "calibrate"))
+    lm.add_argument("scene", nargs="?", metavar="SCENE.toml")
+    lm.add_argument("-o", "--output", help="input: the file to write (default SCENE.in)")
+    lm.add_argument("--replica", type=int, default=0, help="input: replica whose seeds to use")
+    lm.add_argument("--json", action="store_true")
+    lm.set_defaults(func=cmd_lammps)
+
+    li = sub.add_parser("lammps-input", help="deprecated alias of 'lammps input'")
     li.add_argument("scene", metavar="SCENE.toml")
     li.add_argument("-o", "--output")
     li.add_argument("--replica", type=int, default=0)
     li.set_defaults(func=cmd_lammps_input)
-
-    lm = sub.add_parser("lammps", help="LAMMPS tools: calibrate")
-    lm.add_argument("action", choices=("calibrate",))
-    lm.add_argument("scene", nargs="?", metavar="SCENE.toml")
-    lm.add_argument("--json", action="store_true")
-    lm.set_defaults(func=cmd_lammps)
     return p
 
 

@@ -7,7 +7,7 @@ figure shows D*/D*_theory and the window mean of the transverse-velocity energy 
 against L/L_c: below L_c the ratio stays near 1 and D* is flat; above it vortices grow,
 the ratio rises, and D* is biased upwards.
 
-    python analysis/study_box_size.py [--ratios 0.5 0.8 1.2 2] [--engine edmd] [--json]
+    python benchmarks/study_box_size.py [--ratios 0.5 0.8 1.2 2] [--engine edmd] [--json]
 """
 
 from __future__ import annotations
