@@ -33,10 +33,10 @@ def test_ou_recovers_known_answer(dim):
     r = DiffusionAnalysis(tr).run().results
     d_exact = phi / (2 * omega)  # Eq. 4.5
     for key in ("D_einstein", "D_green_kubo"):
-        assert abs(r[key] - d_exact) < 4 * r[f"{key}_err"], key
-    assert abs(r["phi_measured"] - phi) < 4 * r["phi_measured_err"]
-    assert abs(r["omega1_fit"] - omega) < 4 * r["omega1_fit_err"]
-    assert math.isclose(r["zeta_measured"], 0.4, rel_tol=1e-9)
+        assert abs(getattr(r, key) - d_exact) < 4 * getattr(r, f"{key}_err"), key
+    assert abs(r.phi_measured - phi) < 4 * r.phi_measured_err
+    assert abs(r.omega1_fit - omega) < 4 * r.omega1_fit_err
+    assert math.isclose(r.zeta_measured, 0.4, rel_tol=1e-9)
     # C_vv*(s) follows exp(-omega s) within its error bars (neighbouring lags are
     # strongly correlated, so test a few well separated lags)
     for s_test in (0.25, 0.5, 1.0):
@@ -51,8 +51,8 @@ def test_error_bars_are_honest():
     for seed in range(n):
         tr = ornstein_uhlenbeck_trajectory(sc, omega=2.0, phi=1.0, seed=100 + seed)
         r = DiffusionAnalysis(tr).run().results
-        hit_e += abs(r["D_einstein"] - 0.25) < r["D_einstein_err"]
-        hit_g += abs(r["D_green_kubo"] - 0.25) < r["D_green_kubo_err"]
+        hit_e += abs(r.D_einstein - 0.25) < r.D_einstein_err
+        hit_g += abs(r.D_green_kubo - 0.25) < r.D_green_kubo_err
     # binomial(60, 0.683): standard deviation 0.060; accept +-3 sigma
     for hits in (hit_e, hit_g):
         assert 0.50 < hits / n < 0.86
@@ -62,16 +62,16 @@ def test_time_blocks_for_a_single_tracer():
     tr = ornstein_uhlenbeck_trajectory(scene(count=1, s_max=400.0, ds=0.05), omega=1.0,
                                        phi=2.0, seed=5)
     r = DiffusionAnalysis(tr).run().results
-    assert r["block_kind"] == "time"
-    assert abs(r["D_einstein"] - 1.0) < 4 * r["D_einstein_err"]
-    assert abs(r["D_green_kubo"] - 1.0) < 4 * r["D_green_kubo_err"]
+    assert r.block_kind == "time"
+    assert abs(r.D_einstein - 1.0) < 4 * r.D_einstein_err
+    assert abs(r.D_green_kubo - 1.0) < 4 * r.D_green_kubo_err
 
 
 def test_replicas_are_pooled_and_must_match():
     sc = scene(count=8)
     trs = [ornstein_uhlenbeck_trajectory(sc, omega=2.0, seed=k) for k in range(3)]
     r = DiffusionAnalysis(trs).run().results
-    assert r["n_tracers"] == 24 and r["n_replicas"] == 3
+    assert r.n_tracers == 24 and r.n_replicas == 3
     other = ornstein_uhlenbeck_trajectory(scene(count=8, ds=0.04), omega=2.0)
     with pytest.raises(ValueError, match="s grid"):
         DiffusionAnalysis([trs[0], other])
@@ -87,8 +87,8 @@ def test_four_replicas_are_the_blocks():
     sc = scene(count=16)
     trs = [ornstein_uhlenbeck_trajectory(sc, omega=2.0, seed=40 + k) for k in range(6)]
     r = DiffusionAnalysis(trs).run().results
-    assert r["block_kind"] == "replicas" and r["n_blocks"] == 6
-    assert abs(r["D_einstein"] - 0.25) < 4 * r["D_einstein_err"]
+    assert r.block_kind == "replicas" and r.n_blocks == 6
+    assert abs(r.D_einstein - 0.25) < 4 * r.D_einstein_err
 
 
 def _observing(tr, observables):
@@ -116,16 +116,16 @@ def test_only_the_observed_parts_are_computed(kind, tmp_path):
     both = DiffusionAnalysis(full, fit_range=(3.0, 6.0)).run().results
     only_msd = DiffusionAnalysis(_observing(full, ["msd"]), fit_range=(3.0, 6.0)).run().results
     only_vacf = DiffusionAnalysis(_observing(full, ["vacf"]), fit_range=(3.0, 6.0)).run().results
-    assert only_msd["block_kind"] == both["block_kind"] == kind
-    assert only_msd["D_einstein"] == pytest.approx(both["D_einstein"], rel=1e-12)
-    assert only_msd["D_green_kubo"] is None and only_msd["omega1_fit"] is None
-    assert only_msd["zeta_measured"] is None and only_msd.cvv.size == 0
-    assert only_vacf["D_green_kubo"] == pytest.approx(both["D_green_kubo"], rel=1e-12)
-    assert only_vacf["phi_measured"] == pytest.approx(both["phi_measured"], rel=1e-12)
-    assert only_vacf["D_einstein"] is None and only_vacf.msd.size == 0
+    assert only_msd.block_kind == both.block_kind == kind
+    assert only_msd.D_einstein == pytest.approx(both.D_einstein, rel=1e-12)
+    assert only_msd.D_green_kubo is None and only_msd.omega1_fit is None
+    assert only_msd.zeta_measured is None and only_msd.cvv.size == 0
+    assert only_vacf.D_green_kubo == pytest.approx(both.D_green_kubo, rel=1e-12)
+    assert only_vacf.phi_measured == pytest.approx(both.phi_measured, rel=1e-12)
+    assert only_vacf.D_einstein is None and only_vacf.msd.size == 0
     # the default window without C_vv* comes from the theory's omega1 (Eq. 4.6)
     r = DiffusionAnalysis(_observing(full, ["msd"])).run().results
-    assert r["fit_range"][0] > 0 and math.isfinite(r["D_einstein"])
+    assert r.fit_range[0] > 0 and math.isfinite(r.D_einstein)
     # not observed, not stored: the file has no velocity array, the dump no v columns
     tr = _observing(full, ["msd", "cooling"])
     tr.save(tmp_path / "t.npz")

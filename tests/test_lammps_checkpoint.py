@@ -32,7 +32,6 @@ from granlmp.lammps.checkpoint import (  # noqa: E402
     read_checkpoint,
 )
 
-
 # ~2-3 s of LAMMPS on one free core; the first periodic checkpoint (10 % of the 76
 # samples) appears after ~0.5 s; 8 tracers, so that run_scene can analyse it.
 SCENE = dict(dim=3, n_particles=300, alpha=0.9, packing_fraction=0.1, s_equilibrate=0.1,

@@ -51,7 +51,7 @@ def summarize(trajectories: list[Trajectory], engine: str,
     th = scene_theory(scene)
     out: dict[str, Any] = {"engine": engine, "scene_key": scene.key(),
                            "code_version": __version__, "analysis_version": ANALYSIS_VERSION}
-    out.update({k: finite_tree(v) for k, v in r.scalars.items()})
+    out.update({k: finite_tree(v) for k, v in r.to_dict().items()})
     out["D_theory"] = th["D"]
     out["D_theory_sonine2"] = finite_tree(th.get("D_sonine2"))
     if th.get("D_enskog") is not None:
