@@ -1,4 +1,4 @@
-"""The benchmark scripts keep their documented interface (issue 3: bench_edmd.py --json)."""
+"""The benchmark scripts keep their documented interface (bench_edmd.py --json)."""
 
 import json
 import pathlib

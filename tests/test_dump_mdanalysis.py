@@ -1,4 +1,4 @@
-"""The tracer dump is what MDAnalysis reads (the issue's 'standard format' promise)."""
+"""The tracer dump is what MDAnalysis reads (unwrapped positions and velocities)."""
 
 import warnings
 

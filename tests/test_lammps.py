@@ -81,7 +81,7 @@ def test_loader_reports_missing_mpi():
 @pytest.mark.parametrize("alpha,b_ref,w0tc_ref", [(0.9, 0.033518, 3.14336),
                                                    (0.7, 0.112808, 3.16178),
                                                    (0.5, 0.215454, 3.21715)])
-def test_damping_ratio_matches_notes(alpha, b_ref, w0tc_ref):
+def test_damping_ratio_known_values(alpha, b_ref, w0tc_ref):
     b = damping_ratio(alpha)
     assert b == pytest.approx(b_ref, abs=2e-6)
     kn = spring_constant(0.5, alpha, 1.0)

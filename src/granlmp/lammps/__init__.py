@@ -14,8 +14,8 @@ Public functions:
   stiffness and step: measured vs target restitution;
 * :func:`design` - every derived number (t_c, dt, k_n, damping per pair) of a Scene.
 
-The contact model and its bias correction are in :mod:`granlmp.lammps.contact`; facts
-and measurements behind the choices in /work/shared/notes/lammps-contact.md.
+The contact model and its bias correction are in :mod:`granlmp.lammps.contact`; the
+derivation and the reasons behind the LAMMPS settings are in docs/engines.md ("LAMMPS engine").
 """
 
 from .calibration import calibrate

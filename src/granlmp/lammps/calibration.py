@@ -3,9 +3,9 @@
 Many independent head-on collisions run at once in one box (one pair per cell, cells far
 apart), at the Scene's contact time t_c, step dt and pair style, with the contact start
 at stratified random phases u_j = (j + U_j)/M within a step (the restitution of a
-velocity-Verlet contact depends on that phase, notes Sec. 2.1). The measured restitution
-is e = -(g_out . n)/(g_in . n) for each collision; the phase average is compared with
-the target alpha (Eq. 2.1 of the theory paper).
+velocity-Verlet contact depends on that phase, docs/engines.md "Time-step bias"). The
+measured restitution is e = -(g_out . n)/(g_in . n) for each collision; the phase average
+is compared with the target alpha (Eq. 2.1 of the theory paper).
 """
 
 from __future__ import annotations

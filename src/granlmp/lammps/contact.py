@@ -1,6 +1,6 @@
 """Linear spring-dashpot (Hookean) contact fitted to a coefficient of restitution.
 
-Pure numerics, no LAMMPS. Notation (see /work/shared/notes/lammps-contact.md, Sec. 1.3):
+Pure numerics, no LAMMPS. Notation (derivation in docs/engines.md, "The contact model"):
 overlap xi = R_i + R_j - r, effective mass m_eff = m_i m_j/(m_i + m_j), and
 
     m_eff xi'' + eta xi' + k_n xi = 0,    omega0 = sqrt(k_n/m_eff),
@@ -11,9 +11,10 @@ overlap xi = R_i + R_j - r, effective mass m_eff = m_i m_j/(m_i + m_j), and
 For the exact ODE the restitution does not depend on the impact speed. LAMMPS integrates
 it with velocity Verlet, the dashpot seeing the half-step velocity, which makes the
 phase-averaged restitution smaller than e by a bias that is first order in dt/t_c
-(notes Sec. 2.1). :func:`fit_damping_restitution` inverts that bias: it returns the
-restitution e_in to give LAMMPS so that the *integrated* collision, averaged over the
-phase of the contact start within a step, has the target restitution alpha.
+(docs/engines.md, "Time-step bias"). :func:`fit_damping_restitution` inverts that bias:
+it returns the restitution e_in to give LAMMPS so that the *integrated* collision,
+averaged over the phase of the contact start within a step, has the target restitution
+alpha.
 
 The inelastic hard-sphere cooling rate (Eq. 2.25 with zeta* proportional to 1 - alpha^2)
 is recovered in the limit t_c -> 0; the soft contact adds O(t_c/tau) corrections.
@@ -49,7 +50,7 @@ def _check_e(e: float, name: str = "restitution") -> None:
 
 
 def damping_ratio(e: float) -> float:
-    """b = -ln e / sqrt(pi^2 + ln^2 e) (notes Sec. 1.3); b = 0 for e = 1."""
+    """b = -ln e / sqrt(pi^2 + ln^2 e) (docs/engines.md, "The contact model"); b = 0 for e = 1."""
     _check_e(e)
     le = math.log(e)
     return -le / math.sqrt(math.pi**2 + le**2)

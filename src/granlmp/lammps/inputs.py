@@ -7,7 +7,7 @@ needs, validating the ``[lammps]`` settings; :func:`render_input` fills the temp
 Time scales (reduced units sigma = m = T0 = 1, fluid):
 
 * Enskog collision frequency omega_E = (2 pi^((d-1)/2)/Gamma(d/2)) n sigma^(d-1) chi sqrt(T/m)
-  and the mean free time tau = 1/omega_E at T0 (notes Sec. 1.4);
+  and the mean free time tau = 1/omega_E at T0 (docs/engines.md, "Time scales");
 * contact time t_c = tc_over_tau * tau, the same for every type pair;
 * time step dt = dt_over_tc * t_c;
 * collision number s: ds = v(t)/l dt, v = sqrt(2T/m), l = 1/(n sigma^(d-1)) (Eqs. 2.22-2.23),

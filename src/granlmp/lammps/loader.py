@@ -137,7 +137,7 @@ def new_lammps(omp_threads: int = 1, extra_args: list[str] | None = None,
     """A fresh, silent LAMMPS instance (``-log none -screen none``).
 
     With ``omp_threads > 1`` the OPENMP suffix is enabled (``-pk omp N -sf omp``);
-    gran/hooke has an /omp variant, pair granular does not (notes Sec. 3.3).
+    gran/hooke has an /omp variant, pair granular does not (docs/performance.md, LAMMPS).
     """
     mod = load_lammps()
     args = list(_SILENT)

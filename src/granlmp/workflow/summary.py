@@ -18,7 +18,7 @@ from granlmp.trajectory import Trajectory
 # cached results are re-analysed (from the kept trajectories, without a rerun).
 ANALYSIS_VERSION = 10  # 10: impurity term in the clustering test; 9: observables honoured
 
-# Keys scripts may rely on (issue: shared analysis).
+# Keys scripts may rely on (documented in docs/analysis.md, "Results on disk").
 RESULT_KEYS = (
     "engine", "D_einstein", "D_einstein_err", "D_green_kubo", "D_green_kubo_err",
     "D_theory", "D_theory_sonine2", "phi_measured", "zeta_measured", "omega1_fit",
