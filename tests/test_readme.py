@@ -49,8 +49,9 @@ def test_ci_runs_the_readme_test_command():
     assert "pip install '.[test]' && pytest" in readme
     ci = (ROOT / ".ci" / "run").read_text().splitlines()
     commands = [ln.strip() for ln in ci if ln.strip() and not ln.lstrip().startswith("#")]
-    assert any(re.fullmatch(r"pip install (-q )?'\.\[test\]'", c) for c in commands), commands
-    assert "pytest" in commands, commands
+    assert any(re.search(r"pip install (-q )?'\.\[test\]'$", c) for c in commands), commands
+    # the whole suite: bare pytest (quiet flags allowed), no marker selection
+    assert any(re.fullmatch(r"(python -m )?pytest( -q)?", c) for c in commands), commands
 
 
 def _documents() -> list[Path]:
