@@ -14,6 +14,7 @@ README = ROOT / "README.md"
 
 _FENCE = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
 _LINK = re.compile(r"\]\(([^)#\s]+)(?:#[^)]*)?\)")
+_ANCHOR = re.compile(r"\]\(([^)#\s]*)#([^)\s]+)\)")
 
 
 def python_blocks(text: str) -> list[str]:
@@ -67,6 +68,34 @@ def test_relative_links_point_into_the_repository(doc):
         if not (doc.parent / target).exists():
             missing.append(target)
     assert not missing, f"{doc.name} links to files the repository does not have: {missing}"
+
+
+def heading_anchors(text: str) -> set[str]:
+    """GitHub's anchors of a Markdown text's headings: lower case, punctuation dropped,
+    spaces to hyphens."""
+    out = set()
+    for line in text.splitlines():
+        m = re.match(r"#+\s+(.*)", line)
+        if m:
+            slug = re.sub(r"[^\w\- ]", "", m.group(1).strip().lower()).replace(" ", "-")
+            out.add(slug)
+    return out
+
+
+def test_heading_anchors():
+    assert heading_anchors("# A b\n## Time against error on D*\n") == {
+        "a-b", "time-against-error-on-d"}
+
+
+@pytest.mark.parametrize("doc", _documents(), ids=lambda p: p.name)
+def test_anchors_point_to_headings(doc):
+    broken = []
+    for target, anchor in _ANCHOR.findall(doc.read_text()):
+        path = doc.parent / target if target else doc
+        if path.suffix == ".md" and path.exists() and anchor not in heading_anchors(
+                path.read_text()):
+            broken.append(f"{target}#{anchor}")
+    assert not broken, f"{doc.name} links to headings that do not exist: {broken}"
 
 
 # Spelled in pieces so that this file does not match itself.
