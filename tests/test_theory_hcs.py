@@ -127,8 +127,8 @@ def test_D_positive_over_grid() -> None:
     ("kwargs", "name"),
     [
         ({"dim": 4}, "dim"),
-        ({"eta": 0.5}, "eta"),
-        ({"eta": 0.0}, "eta"),
+        ({"packing_fraction": 0.5}, "packing_fraction"),
+        ({"packing_fraction": 0.0}, "packing_fraction"),
         ({"alpha": 1.2}, "alpha"),
         ({"alpha": 0.0}, "alpha"),
         ({"alpha0": -0.1}, "alpha0"),
@@ -137,7 +137,7 @@ def test_D_positive_over_grid() -> None:
     ],
 )
 def test_validation(kwargs: dict, name: str) -> None:
-    args = {"dim": 3, "eta": 0.1, "alpha": 0.9} | kwargs
+    args = {"dim": 3, "packing_fraction": 0.1, "alpha": 0.9} | kwargs
     with pytest.raises(ValueError, match=name):
         theory_table(**args)
 

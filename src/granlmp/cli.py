@@ -75,11 +75,12 @@ def cmd_theory(a: argparse.Namespace) -> int:
     from granlmp.theory import theory_table
 
     try:
-        tab = theory_table(a.dim, a.eta, a.alpha, alpha0=a.alpha0, mass_ratio=a.mass_ratio,
-                           size_ratio=a.size_ratio)
+        tab = theory_table(a.dim, a.packing_fraction, a.alpha, alpha0=a.alpha0,
+                           mass_ratio=a.mass_ratio, size_ratio=a.size_ratio)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-    head = (f"Kinetic theory, d = {a.dim}, packing fraction {a.eta:g}, alpha = {a.alpha:g}"
+    head = (f"Kinetic theory, d = {a.dim}, packing fraction {a.packing_fraction:g}, "
+            f"alpha = {a.alpha:g}"
             + ("" if a.alpha0 is None else f", alpha0 = {a.alpha0:g}")
             + f", m0/m = {a.mass_ratio:g}, sigma0/sigma = {a.size_ratio:g}")
     _emit(tab, a.json, head + "\n" + _table(list(tab.items())))
@@ -207,7 +208,10 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Kinetic-theory predictions (Dufty, Brey & Lutsko, "
                        "Eqs. 3.17-5.1, plus Sonine corrections).")
     t.add_argument("--dim", type=int, required=True, choices=(2, 3))
-    t.add_argument("--eta", type=float, required=True, metavar="PACKING_FRACTION")
+    # --eta (the paper's symbol) is the former spelling, kept as an alias
+    t.add_argument("--packing-fraction", "--eta", dest="packing_fraction", type=float,
+                   required=True, metavar="ETA",
+                   help="packing fraction eta of the fluid (--eta: the same, former name)")
     t.add_argument("--alpha", type=float, required=True, help="fluid-fluid restitution")
     t.add_argument("--alpha0", type=float, default=None, help="fluid-impurity restitution")
     t.add_argument("--mass-ratio", type=float, default=1.0, help="m0/m")

@@ -5,6 +5,22 @@ theory" (DBL), with two errata corrected (Eq. 3.17a factor 2, Eq. 4.21 prefactor
 see :mod:`granlmp.theory.hcs`), plus Sonine expansions beyond the paper
 (:mod:`granlmp.theory.sonine`) and HCS instability lengths
 (:mod:`granlmp.theory.instability`).  Reduced units sigma = m = 1.
+
+The packing fraction (the paper's eta, the volume fraction of the fluid spheres) is
+called ``packing_fraction`` everywhere in the public API: as the keyword of every
+function here, the Scene field and ``granlmp theory --packing-fraction``. One name that
+says what it is, the same one a Scene file uses, so that a value can be passed on
+without a translation table. It is the second positional argument throughout, so
+positional calls are unaffected; the former keyword ``eta=`` still works with a
+DeprecationWarning (and ``--eta`` on the command line). Inside the formulas the code
+keeps the paper's symbol eta.
+
+Example
+-------
+>>> from granlmp.theory import theory_table, D_star
+>>> tab = theory_table(3, packing_fraction=0.1, alpha=0.9)
+>>> round(tab["D"] / D_star(3, 0.1, 0.9), 12)
+1.0
 """
 
 from .contact import (
@@ -17,6 +33,7 @@ from .contact import (
     sphere_volume,
     structure_factor_zero,
 )
+from .enskog import D_enskog
 from .hcs import (
     C_vv_star,
     D_star,
@@ -42,7 +59,6 @@ from .hcs import (
 from .instability import critical_wavenumbers, enskog_transport, instability_lengths
 from .lorentz_fe import D_fe
 from .sonine import (
-    D_enskog,
     D_sonine,
     D_sonine2,
     D_sonine_table,

@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+from ._names import packing_fraction_keyword
+
 __all__ = ["ETA_MAX", "chi", "chi0", "dlnchi_deta", "structure_factor_zero", "sphere_volume",
            "number_density", "mean_free_length"]
 
@@ -26,8 +28,8 @@ def _check_eta(dim: int, eta: float) -> None:
     _check_dim(dim)
     if not (0.0 < eta <= ETA_MAX[dim]):
         raise ValueError(
-            f"eta (packing fraction) must satisfy 0 < eta <= {ETA_MAX[dim]} for dim={dim}, "
-            f"got {eta!r}"
+            f"packing_fraction (eta) must satisfy 0 < packing_fraction <= {ETA_MAX[dim]} "
+            f"for dim={dim}, got {eta!r}"
         )
 
 
@@ -38,16 +40,19 @@ def sphere_volume(dim: int, diameter: float = 1.0) -> float:
     return math.pi ** (dim / 2) / math.gamma(dim / 2 + 1) * r**dim
 
 
+@packing_fraction_keyword
 def number_density(dim: int, eta: float) -> float:
     """Number density n = eta / v_d in units sigma = 1."""
     return eta / sphere_volume(dim)
 
 
+@packing_fraction_keyword
 def mean_free_length(dim: int, eta: float) -> float:
     """Length unit l = 1/(n sigma^(d-1)) of Eq. (2.16) (sigma = 1)."""
     return 1.0 / number_density(dim, eta)
 
 
+@packing_fraction_keyword
 def chi(dim: int, eta: float) -> float:
     """Fluid-fluid contact value of the pair correlation function.
 
@@ -67,6 +72,7 @@ def dlnchi_deta(dim: int, eta: float) -> float:
     return -(7.0 / 16.0) / (1.0 - 7.0 * eta / 16.0) + 2.0 / (1.0 - eta)
 
 
+@packing_fraction_keyword
 def structure_factor_zero(dim: int, eta: float) -> float:
     """S(k -> 0) = 1/(d(beta P)/dn) of the equilibrium fluid with the equation of state
     beta P/n = 1 + 2^(d-1) eta chi that :func:`chi` implies (Carnahan-Starling in 3D,
@@ -75,6 +81,7 @@ def structure_factor_zero(dim: int, eta: float) -> float:
                   * (2.0 + eta * dlnchi_deta(dim, eta)))
 
 
+@packing_fraction_keyword
 def enskog_frequency(dim: int, eta: float, T: float = 1.0, m: float = 1.0) -> float:
     """Enskog collision frequency per particle (sigma = 1, Maxwellian at temperature T):
 
@@ -88,6 +95,7 @@ def enskog_frequency(dim: int, eta: float, T: float = 1.0, m: float = 1.0) -> fl
         * math.sqrt(T / m)
 
 
+@packing_fraction_keyword
 def chi0(dim: int, eta: float, size_ratio: float = 1.0) -> float:
     """Fluid-impurity contact value at infinite dilution of the impurity.
 

@@ -27,6 +27,7 @@ from typing import overload
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._names import packing_fraction_keyword
 from .contact import _check_dim, _check_eta, chi, chi0, mean_free_length
 
 __all__ = [
@@ -58,6 +59,7 @@ def is_self(alpha: float, alpha0: float, mass_ratio: float, size_ratio: float) -
     return alpha0 == alpha and mass_ratio == 1.0 and size_ratio == 1.0
 
 
+@packing_fraction_keyword
 def validate_parameters(
     dim: int,
     eta: float,
@@ -97,6 +99,7 @@ def _b(dim: int) -> float:
     return math.pi ** ((dim - 1) / 2) / math.gamma(dim / 2)
 
 
+@packing_fraction_keyword
 def zeta_star(dim: int, eta: float, alpha: float) -> float:
     """Reduced fluid cooling rate, Eq. (3.17): sqrt2 pi^((d-1)/2)/(d Gamma(d/2)) chi (1-alpha^2).
 
@@ -111,6 +114,7 @@ def h(alpha0: float, mass_ratio: float = 1.0) -> float:
     return (1.0 + alpha0) / (2.0 * (1.0 + mass_ratio))
 
 
+@packing_fraction_keyword
 def nu_star(
     dim: int,
     eta: float,
@@ -151,6 +155,7 @@ def _phi_root(hh: float, gamma: float) -> float:
     return brentq(f, lo, hi, xtol=1e-15, rtol=1e-15, maxiter=500)
 
 
+@packing_fraction_keyword
 def phi_hcs(
     dim: int,
     eta: float,
@@ -177,6 +182,7 @@ def phi_hcs(
     return _phi_root(hh, gamma)
 
 
+@packing_fraction_keyword
 def zeta0_star(
     dim: int,
     eta: float,
@@ -201,6 +207,7 @@ def zeta0_star(
     return fac * nu * (1.0 - hh * (1.0 + phi) / phi) * math.sqrt(1.0 + phi)
 
 
+@packing_fraction_keyword
 def omega1_star(
     dim: int,
     eta: float,
@@ -219,6 +226,7 @@ def omega1_star(
     ) * math.sqrt(1.0 + phi)
 
 
+@packing_fraction_keyword
 def D_star(
     dim: int,
     eta: float,
@@ -238,6 +246,7 @@ def D_star(
     return phi / (2.0 * omega1_star(dim, eta, alpha, alpha0, mass_ratio, size_ratio, phi))
 
 
+@packing_fraction_keyword
 def D_star_self(dim: int, eta: float, alpha: float) -> float:
     """Reduced self-diffusion coefficient, Eq. (5.1).
 
@@ -264,6 +273,7 @@ def a2(alpha: float, dim: int = 3) -> float:
     return num / den
 
 
+@packing_fraction_keyword
 def zeta_star_a2(dim: int, eta: float, alpha: float) -> float:
     """Cooling rate with the first Sonine correction: zeta* (1 + 3 a2/16) (van Noije & Ernst)."""
     return zeta_star(dim, eta, alpha) * (1.0 + 3.0 * a2(alpha, dim) / 16.0)
@@ -294,6 +304,7 @@ def D_star_of_s(s: ArrayLike, D: float, omega1: float) -> NDArray[np.float64]:
 # ------------------------------------------------------------------------- Haff law
 
 
+@packing_fraction_keyword
 def cooling_rate0(
     dim: int, eta: float, alpha: float, T0: float = 1.0, zeta: float | None = None
 ) -> float:
@@ -312,12 +323,14 @@ def haff_temperature(
     t: NDArray[np.float64], dim: int, eta: float, alpha: float, T0: float = ...,
     zeta: float | None = ...,
 ) -> NDArray[np.float64]: ...
+@packing_fraction_keyword
 def haff_temperature(t, dim, eta, alpha, T0=1.0, zeta=None):  # type: ignore[no-untyped-def]
     """Haff's law, Eq. (2.21): T(t) = T0 [1 + zeta(0) t/2]^(-2)."""
     z0 = cooling_rate0(dim, eta, alpha, T0, zeta)
     return T0 / (1.0 + 0.5 * z0 * np.asarray(t, dtype=float)) ** 2
 
 
+@packing_fraction_keyword
 def collision_number(
     t: ArrayLike, dim: int, eta: float, alpha: float, T0: float = 1.0, zeta: float | None = None
 ) -> NDArray[np.float64]:
@@ -340,6 +353,7 @@ def _clock(dim: int, eta: float, alpha: float, T0: float,
             mean_free_length(dim, eta))
 
 
+@packing_fraction_keyword
 def time_of_collision_number(
     s: ArrayLike, dim: int, eta: float, alpha: float, T0: float = 1.0, zeta: float | None = None
 ) -> NDArray[np.float64]:

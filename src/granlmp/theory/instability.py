@@ -31,12 +31,14 @@ from __future__ import annotations
 
 import math
 
+from ._names import packing_fraction_keyword
 from .contact import chi, dlnchi_deta, number_density
 from .hcs import validate_parameters
 
 __all__ = ["enskog_transport", "instability_lengths", "critical_wavenumbers"]
 
 
+@packing_fraction_keyword
 def enskog_transport(dim: int, eta: float, alpha: float) -> dict[str, float]:
     """Reduced Enskog Navier-Stokes coefficients (Garzo & Dufty 1999, d dimensions, a2 = 0).
 

@@ -25,7 +25,9 @@ import warnings
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
+from ._names import packing_fraction_keyword
 from .hcs import solid_angle
+from .sonine import reference_state
 
 __all__ = ["D_fe", "CUTOFF_RTOL"]
 
@@ -116,6 +118,7 @@ def _fe_system(
     return M, b, mom
 
 
+@packing_fraction_keyword
 def D_fe(
     dim: int,
     eta: float,
@@ -144,9 +147,7 @@ def D_fe(
     hotter than the fluid) carries D*; it may not exist, and NaN is returned with a
     RuntimeWarning rather than a cut-off dependent number.
     """
-    from .sonine import _setup
-
-    phi, hh, nu0, zeta, a2f, a2i = _setup(
+    phi, hh, nu0, zeta, a2f, a2i = reference_state(
         dim, eta, alpha, alpha0, mass_ratio, size_ratio, a2_correction
     )
     def solve(ne: int, cm: float) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import warnings
 
+from ._names import packing_fraction_keyword
 from .contact import chi, chi0
 from .hcs import (
     D_star_self,
@@ -25,6 +26,7 @@ from .sonine import MAX_ORDER, D_sonine, D_sonine_table, converged_sonine
 __all__ = ["theory_table"]
 
 
+@packing_fraction_keyword
 def theory_table(
     dim: int,
     eta: float,
@@ -58,6 +60,12 @@ def theory_table(
     ``D_self``            Eq. (5.1) (only when the impurity is mechanically equal)
 
     Validates arguments (ValueError naming the parameter and its allowed range).
+
+    Example
+    -------
+    >>> tab = theory_table(3, 0.1, 0.9)        # dim, packing_fraction, alpha
+    >>> round(tab["D"], 4), round(tab["phi"], 4)
+    (0.1272, 1.0)
     """
     alpha0 = validate_parameters(dim, eta, alpha, alpha0, mass_ratio, size_ratio)
     args = (dim, eta, alpha, alpha0, mass_ratio, size_ratio)

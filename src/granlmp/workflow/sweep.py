@@ -42,12 +42,9 @@ except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib  # type: ignore[no-redef]
 
 from granlmp.scene import Scene, SceneError
+from granlmp.workflow.points import point_name
 
 SWEEP_KEYS = {"engines", "out", "base", "grid", "points"}
-
-
-def point_name(point: dict[str, Any], sep: str = ",") -> str:
-    return sep.join(f"{k}={v}" for k, v in point.items())
 
 
 def expand(spec: dict[str, Any]) -> list[tuple[dict[str, Any], Scene]]:

@@ -6,8 +6,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
+from granlmp.workflow.points import point_name
 from granlmp.workflow.report import pm, ratio
-from granlmp.workflow.sweep import point_name
 
 
 def sweep_table(rows: list[dict[str, Any]]) -> str:
