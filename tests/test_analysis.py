@@ -9,11 +9,7 @@ from granlmp.analysis import DiffusionAnalysis, ornstein_uhlenbeck_trajectory
 from granlmp.analysis.correlate import autocorrelation, msd
 from granlmp.scene import Scene
 
-
-def scene(count=64, s_max=20.0, dim=3, ds=0.02):
-    return Scene.from_dict({"dim": dim, "n_particles": 500, "packing_fraction": 0.1,
-                            "alpha": 0.9, "s_max": s_max, "sample_interval": ds,
-                            "tracers": {"count": count}}, warn=False)
+OU = {"s_max": 20.0, "sample_interval": 0.02, "tracers": {"count": 64}}
 
 
 def test_fft_kernels_match_brute_force():
@@ -27,9 +23,10 @@ def test_fft_kernels_match_brute_force():
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_ou_recovers_known_answer(dim):
+def test_ou_recovers_known_answer(make_scene, dim):
     omega, phi = 2.0, 1.3
-    tr = ornstein_uhlenbeck_trajectory(scene(dim=dim), omega=omega, phi=phi, zeta=0.4, seed=3)
+    tr = ornstein_uhlenbeck_trajectory(make_scene(OU, dim=dim), omega=omega, phi=phi, zeta=0.4,
+                                       seed=3)
     r = DiffusionAnalysis(tr).run().results
     d_exact = phi / (2 * omega)  # Eq. 4.5
     for key in ("D_einstein", "D_green_kubo"):
@@ -44,10 +41,10 @@ def test_ou_recovers_known_answer(dim):
         assert abs(r.cvv[k] - math.exp(-omega * r.s[k])) < 4 * r.cvv_err[k]
 
 
-def test_error_bars_are_honest():
+def test_error_bars_are_honest(make_scene):
     """Over many seeds the one-sigma bar covers the exact D about 68% of the time."""
     n, hit_e, hit_g = 60, 0, 0
-    sc = scene(count=32, s_max=10.0)
+    sc = make_scene(OU, tracers={"count": 32}, s_max=10.0)
     for seed in range(n):
         tr = ornstein_uhlenbeck_trajectory(sc, omega=2.0, phi=1.0, seed=100 + seed)
         r = DiffusionAnalysis(tr).run().results
@@ -58,33 +55,34 @@ def test_error_bars_are_honest():
         assert 0.50 < hits / n < 0.86
 
 
-def test_time_blocks_for_a_single_tracer():
-    tr = ornstein_uhlenbeck_trajectory(scene(count=1, s_max=400.0, ds=0.05), omega=1.0,
-                                       phi=2.0, seed=5)
+def test_time_blocks_for_a_single_tracer(make_scene):
+    sc = make_scene(OU, tracers={"count": 1}, s_max=400.0, sample_interval=0.05)
+    tr = ornstein_uhlenbeck_trajectory(sc, omega=1.0, phi=2.0, seed=5)
     r = DiffusionAnalysis(tr).run().results
     assert r.block_kind == "time"
     assert abs(r.D_einstein - 1.0) < 4 * r.D_einstein_err
     assert abs(r.D_green_kubo - 1.0) < 4 * r.D_green_kubo_err
 
 
-def test_replicas_are_pooled_and_must_match():
-    sc = scene(count=8)
+def test_replicas_are_pooled_and_must_match(make_scene):
+    sc = make_scene(OU, tracers={"count": 8})
     trs = [ornstein_uhlenbeck_trajectory(sc, omega=2.0, seed=k) for k in range(3)]
     r = DiffusionAnalysis(trs).run().results
     assert r.n_tracers == 24 and r.n_replicas == 3
-    other = ornstein_uhlenbeck_trajectory(scene(count=8, ds=0.04), omega=2.0)
+    other = ornstein_uhlenbeck_trajectory(
+        make_scene(OU, tracers={"count": 8}, sample_interval=0.04), omega=2.0)
     with pytest.raises(ValueError, match="s grid"):
         DiffusionAnalysis([trs[0], other])
 
 
-def test_short_trajectory_is_rejected_clearly():
-    tr = ornstein_uhlenbeck_trajectory(scene(s_max=0.1, ds=0.02), omega=2.0)
+def test_short_trajectory_is_rejected_clearly(make_scene):
+    tr = ornstein_uhlenbeck_trajectory(make_scene(OU, s_max=0.1, sample_interval=0.02), omega=2.0)
     with pytest.raises(ValueError, match="at least 8 samples"):
         DiffusionAnalysis(tr)
 
 
-def test_four_replicas_are_the_blocks():
-    sc = scene(count=16)
+def test_four_replicas_are_the_blocks(make_scene):
+    sc = make_scene(OU, tracers={"count": 16})
     trs = [ornstein_uhlenbeck_trajectory(sc, omega=2.0, seed=40 + k) for k in range(6)]
     r = DiffusionAnalysis(trs).run().results
     assert r.block_kind == "replicas" and r.n_blocks == 6
@@ -105,14 +103,14 @@ def _observing(tr, observables):
 
 
 @pytest.mark.parametrize("kind", ["tracers", "time"])
-def test_only_the_observed_parts_are_computed(kind, tmp_path):
+def test_only_the_observed_parts_are_computed(make_scene, kind, tmp_path):
     """msd alone gives the same Einstein D* as both together (same window), vacf alone
     the same Green-Kubo D*; what is not observed is None and is not stored."""
     from granlmp.trajectory import Trajectory
 
     count = 64 if kind == "tracers" else 1
-    full = ornstein_uhlenbeck_trajectory(scene(count=count), omega=2.0, phi=1.3, zeta=0.4,
-                                         seed=5)
+    full = ornstein_uhlenbeck_trajectory(make_scene(OU, tracers={"count": count}), omega=2.0,
+                                         phi=1.3, zeta=0.4, seed=5)
     both = DiffusionAnalysis(full, fit_range=(3.0, 6.0)).run().results
     only_msd = DiffusionAnalysis(_observing(full, ["msd"]), fit_range=(3.0, 6.0)).run().results
     only_vacf = DiffusionAnalysis(_observing(full, ["vacf"]), fit_range=(3.0, 6.0)).run().results

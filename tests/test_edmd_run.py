@@ -12,14 +12,9 @@ import granlmp.edmd.engine as engine  # noqa: E402
 from granlmp import Scene, Trajectory  # noqa: E402
 from granlmp.edmd import CollapseError, run  # noqa: E402
 
-
-def scene(**kw):
-    d = dict(dim=3, n_particles=300, packing_fraction=0.2, alpha=0.9, cooling="rescaled",
-             s_equilibrate=1.0, s_max=3.0, sample_interval=0.25,
-             tracers=dict(kind="impurity", count=3, mass_ratio=2.0, size_ratio=1.4),
-             seed=7)
-    d.update(kw)
-    return Scene.from_dict(d, warn=False)
+IMPURITY = {"n_particles": 300, "packing_fraction": 0.2, "cooling": "rescaled",
+            "s_equilibrate": 1.0, "s_max": 3.0, "sample_interval": 0.25, "seed": 7,
+            "tracers": {"kind": "impurity", "count": 3, "mass_ratio": 2.0, "size_ratio": 1.4}}
 
 
 ARRAYS = ("s", "t", "T", "lnT_cooled", "collisions_per_particle", "pos", "vel")
@@ -34,8 +29,8 @@ def assert_identical(a, b):
     assert a.meta["counters"] == b.meta["counters"]
 
 
-def test_trajectory_contract(tmp_path):
-    sc = scene()
+def test_trajectory_contract(make_scene, tmp_path):
+    sc = make_scene(IMPURITY)
     tr = run(sc)
     tr.save(tmp_path / "t.npz")
     back = Trajectory.load(tmp_path / "t.npz")
@@ -60,7 +55,8 @@ def test_trajectory_contract(tmp_path):
     step = np.abs(np.diff(tr.pos, axis=0)).max()
     assert step < 0.5 * sc.box_length
     # Self tracers, free cooling, no monitors.
-    sc2 = scene(cooling="free", tracers=dict(kind="self", count=5), observables=["msd"])
+    sc2 = make_scene(IMPURITY, cooling="free", tracers=dict(kind="self", count=5),
+                     observables=["msd"])
     tr2 = run(sc2)
     assert tr2.pos.shape == (sc2.n_samples, 5, 3) and tr2.monitors == {}
     assert tr2.vel is None  # "vacf" not observed: no velocities sampled
@@ -69,13 +65,13 @@ def test_trajectory_contract(tmp_path):
 
 
 @pytest.mark.parametrize("dim", [2, 3])
-def test_monitors_match_definition(dim):
+def test_monitors_match_definition(make_scene, dim):
     """transverse_ratio = sum_a sum_{b != a} |sum_j m_j v_jb e^{i k x_ja}|^2 /
     ((d-1) sum_j m_j^2 |v_j|^2) and S(k_min) = (1/N) mean_a |sum_j e^{i k x_ja}|^2,
     k = 2 pi / L, recomputed here from the engine's positions and velocities."""
     from granlmp.edmd import build_system
 
-    sc = scene(dim=dim, n_particles=400)
+    sc = make_scene(IMPURITY, dim=dim, n_particles=400)
     s = build_system(sc)
     s.advance_collisions(2000)
     assert s.advance_to_s(s.s + 0.3)
@@ -94,8 +90,8 @@ def test_monitors_match_definition(dim):
     assert 0.0 < ratio < 20 and 0.0 < sk < 20
 
 
-def test_same_seed_bit_identical_and_replicas_differ(monkeypatch):
-    sc = scene()
+def test_same_seed_bit_identical_and_replicas_differ(make_scene, monkeypatch):
+    sc = make_scene(IMPURITY)
     a, b = run(sc), run(sc)
     assert_identical(a, b)
     # Where Python cuts the event loop into chunks never changes the dynamics.
@@ -106,9 +102,9 @@ def test_same_seed_bit_identical_and_replicas_differ(monkeypatch):
 
 
 @pytest.mark.parametrize("phase", ["melt", "equil", "sample"])
-def test_checkpoint_resume_bit_identical(tmp_path, monkeypatch, phase):
+def test_checkpoint_resume_bit_identical(make_scene, tmp_path, monkeypatch, phase):
     """Interrupt during melting, equilibration or sampling; the resumed run is identical."""
-    sc = scene(edmd=dict(checkpoint_interval=0.5))
+    sc = make_scene(IMPURITY, edmd=dict(checkpoint_interval=0.5))
     monkeypatch.setattr(engine, "CHUNK_EVENTS", 500)
     ref = run(sc)
     path = tmp_path / "ck.npz"
@@ -135,8 +131,8 @@ def test_checkpoint_resume_bit_identical(tmp_path, monkeypatch, phase):
         run(sc, replica=3, checkpoint=path)
 
 
-def test_bad_arguments(tmp_path):
-    sc = scene()
+def test_bad_arguments(make_scene, tmp_path):
+    sc = make_scene(IMPURITY)
     with pytest.raises(TypeError):
         run("scene.toml")  # type: ignore[arg-type]
     with pytest.raises(ValueError):
@@ -166,8 +162,8 @@ def test_inelastic_collapse_raises_not_hangs():
         run(sc)
 
 
-def test_tc_model_counts_elastic_collisions():
-    sc = scene(dim=2, n_particles=400, packing_fraction=0.6, alpha=0.3,
+def test_tc_model_counts_elastic_collisions(make_scene):
+    sc = make_scene(IMPURITY, dim=2, n_particles=400, packing_fraction=0.6, alpha=0.3,
                tracers=dict(kind="self", count=1), s_equilibrate=0.5, s_max=1.0,
                edmd=dict(tc_model=0.05), observables=["msd"])
     tr = run(sc)

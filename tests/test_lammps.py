@@ -6,13 +6,12 @@ import math
 import os
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from granlmp import Scene, SceneError
+from granlmp import SceneError
 
 pytest.importorskip("lammps")
 
@@ -42,13 +41,8 @@ def _env_without_ld() -> dict[str, str]:
     return env
 
 
-def _scene(**kw) -> Scene:
-    base = dict(dim=3, n_particles=300, alpha=0.9, packing_fraction=0.1, s_equilibrate=0.2,
-                s_max=0.3, sample_interval=0.1)
-    base.update(kw)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return Scene.from_dict(base, warn=False)
+SOFT = {"n_particles": 300, "s_equilibrate": 0.2, "s_max": 0.3,
+        "sample_interval": 0.1}
 
 
 # ------------------------------------------------------------------ loader
@@ -123,8 +117,8 @@ def test_verlet_model_converges_and_fit_inverts():
 # -------------------------------------------------------------- calibration
 @pytest.mark.parametrize("dim", [3, 2])
 @pytest.mark.parametrize("alpha", [0.9, 0.7, 0.5])
-def test_calibration_restitution(dim, alpha):
-    sc = _scene(dim=dim, alpha=alpha, packing_fraction=0.1 if dim == 3 else 0.2,
+def test_calibration_restitution(make_scene, dim, alpha):
+    sc = make_scene(SOFT, dim=dim, alpha=alpha, packing_fraction=0.1 if dim == 3 else 0.2,
                 tracers=dict(kind="impurity", count=2, mass_ratio=3.0, size_ratio=1.5,
                              alpha0=alpha, alpha00=max(0.5, alpha - 0.1)))
     res = calibrate(sc, n_phases=64)
@@ -143,8 +137,8 @@ def test_calibration_restitution(dim, alpha):
         assert res["pairs"][0]["uncorrected_bias"] < -2e-3
 
 
-def test_calibration_gran_hooke_self():
-    res = calibrate(_scene(alpha=0.7, lammps={"pair_style": "gran/hooke"}), n_phases=64)
+def test_calibration_gran_hooke_self(make_scene):
+    res = calibrate(make_scene(SOFT, alpha=0.7, lammps={"pair_style": "gran/hooke"}), n_phases=64)
     assert res["settings"]["pair_style"] == "gran/hooke"
     assert len(res["pairs"]) == 1
     assert abs(res["pairs"][0]["measured"] - 0.7) < 2e-3
@@ -156,8 +150,8 @@ def test_calibration_gran_hooke_self():
     dict(dim=2, cooling="rescaled", packing_fraction=0.45,
          tracers=dict(kind="impurity", count=3, mass_ratio=2.0, size_ratio=1.2)),
 ])
-def test_input_file_runs_with_lmp(tmp_path, kw):
-    sc = _scene(s_equilibrate=0.02, s_max=0.04, sample_interval=0.02, **kw)
+def test_input_file_runs_with_lmp(make_scene, tmp_path, kw):
+    sc = make_scene(SOFT, s_equilibrate=0.02, s_max=0.04, sample_interval=0.02, **kw)
     path = write_input(sc, tmp_path / "hcs.in")
     text = path.read_text()
     assert "@" not in text
@@ -188,11 +182,11 @@ def test_input_file_runs_with_lmp(tmp_path, kw):
     dict(dim=2, n_particles=500, packing_fraction=0.6,
          tracers=dict(kind="impurity", count=2, size_ratio=1.5)),
 ])
-def test_dense_lattice_start_without_overlaps(kw):
+def test_dense_lattice_start_without_overlaps(make_scene, kw):
     from granlmp.lammps.inputs import render_input, setup_part
     from granlmp.lammps.loader import new_lammps
 
-    sc = _scene(**kw)
+    sc = make_scene(SOFT, **kw)
     ds = design(sc)
     assert ds.placement == "lattice"
     lmp = new_lammps(omp_threads=1)
@@ -213,7 +207,7 @@ def test_dense_lattice_start_without_overlaps(kw):
         assert np.all(r >= 0.5 * (diam[i] + diam[i + 1:]) - 1e-9), i
 
 
-def test_impurity_at_a_box_corner_clears_its_periodic_images():
+def test_impurity_at_a_box_corner_clears_its_periodic_images(make_scene):
     # The sphere regions that empty the fluid sites around an impurity must include its
     # periodic images: put one on the site nearest a corner, where its contact sphere
     # reaches across three faces.
@@ -223,7 +217,7 @@ def test_impurity_at_a_box_corner_clears_its_periodic_images():
     from granlmp.lammps.inputs import render_input, setup_part
     from granlmp.lammps.loader import new_lammps
 
-    sc = _scene(n_particles=1200, packing_fraction=0.3,
+    sc = make_scene(SOFT, n_particles=1200, packing_fraction=0.3,
                 tracers=dict(kind="impurity", count=1, size_ratio=2.5))
     ds = design(sc)
     L = sc.box_length
@@ -251,27 +245,27 @@ def test_template_found_from_package():
 
 
 # ------------------------------------------------------------ bad settings
-def test_bad_settings_fail_early():
+def test_bad_settings_fail_early(make_scene):
     with pytest.raises(SceneError, match="lammps.dt_over_tc"):
-        _scene(lammps={"dt_over_tc": 0.3})
+        make_scene(SOFT, lammps={"dt_over_tc": 0.3})
     with pytest.raises(LammpsSettingsError, match=r"lammps.tc_over_tau.*overlap_max"):
-        design(_scene(lammps={"tc_over_tau": 0.1, "overlap_max": 0.01}))
+        design(make_scene(SOFT, lammps={"tc_over_tau": 0.1, "overlap_max": 0.01}))
     with pytest.raises(LammpsSettingsError, match="fluid-impurity"):
-        design(_scene(lammps={"tc_over_tau": 0.02},
+        design(make_scene(SOFT, lammps={"tc_over_tau": 0.02},
                       tracers=dict(kind="impurity", count=1, mass_ratio=1e-3)))
     with pytest.raises(LammpsSettingsError, match="packing_fraction.*lattice"):
-        design(_scene(n_particles=1000, packing_fraction=0.45,  # no lattice holds them
+        design(make_scene(SOFT, n_particles=1000, packing_fraction=0.45,  # no lattice holds them
                       tracers=dict(kind="impurity", count=100, size_ratio=1.5)))
     with pytest.raises(LammpsSettingsError, match="replica"):
-        design(_scene(), replica=-1)
+        design(make_scene(SOFT), replica=-1)
     with pytest.raises(SceneError, match="pair_style"):
-        _scene(lammps={"pair_style": "gran/hertz"})
+        make_scene(SOFT, lammps={"pair_style": "gran/hertz"})
 
 
-def test_overlap_stop_keeps_partial(monkeypatch):
+def test_overlap_stop_keeps_partial(make_scene, monkeypatch):
     # Disable the early check so that the run-time monitor must stop the run.
     monkeypatch.setattr(lmp_inputs, "OVERLAP_CHECK_SPEEDS", 1e-3)
-    sc = _scene(lammps={"tc_over_tau": 0.05, "overlap_max": 1e-3}, s_equilibrate=0.0)
+    sc = make_scene(SOFT, lammps={"tc_over_tau": 0.05, "overlap_max": 1e-3}, s_equilibrate=0.0)
     with pytest.raises(LammpsRunError, match="overlap") as ei:
         run(sc)
     assert ei.value.reason == "overlap"
@@ -286,8 +280,8 @@ def test_overlap_stop_keeps_partial(monkeypatch):
     dict(dim=2, cooling="rescaled", packing_fraction=0.3,
          tracers=dict(kind="impurity", count=3, mass_ratio=2.0, size_ratio=1.3, alpha0=0.8)),
 ])
-def test_run_trajectory(kw):
-    sc = _scene(lammps={"tc_over_tau": 5e-3}, **kw)
+def test_run_trajectory(make_scene, kw):
+    sc = make_scene(SOFT, lammps={"tc_over_tau": 5e-3}, **kw)
     tr = run(sc)
     d = sc.dim
     assert tr.complete and tr.engine == "lammps"
@@ -316,16 +310,16 @@ def test_run_trajectory(kw):
     assert tr.meta["wall_s"] > 0 and tr.meta["cpu_s"] > 0
 
 
-def test_run_samples_only_what_is_observed():
-    sc = _scene(s_equilibrate=0.05, s_max=0.1, lammps={"tc_over_tau": 5e-3},
+def test_run_samples_only_what_is_observed(make_scene):
+    sc = make_scene(SOFT, s_equilibrate=0.05, s_max=0.1, lammps={"tc_over_tau": 5e-3},
                 observables=["vacf"])
     tr = run(sc)
     assert tr.pos is None and tr.vel.shape == (sc.n_samples, sc.n_tracers, sc.dim)
     assert tr.monitors == {}
 
 
-def test_run_replicas_differ_and_repeat():
-    sc = _scene(s_equilibrate=0.05, s_max=0.1, lammps={"tc_over_tau": 5e-3})
+def test_run_replicas_differ_and_repeat(make_scene):
+    sc = make_scene(SOFT, s_equilibrate=0.05, s_max=0.1, lammps={"tc_over_tau": 5e-3})
     a, b, c = run(sc, replica=0), run(sc, replica=1), run(sc, replica=0)
     assert not np.allclose(a.vel, b.vel)
     np.testing.assert_allclose(a.vel, c.vel)
@@ -357,17 +351,17 @@ def test_homogeneity_monitors_synthetic():
     assert homogeneity_monitors(x3, v, m, L)["structure_factor_kmin"] > 0.1 * n
 
 
-def test_gran_hooke_with_impurities_switches_to_granular():
+def test_gran_hooke_with_impurities_switches_to_granular(make_scene):
     from granlmp import SceneWarning
 
     imp = dict(kind="impurity", count=2, mass_ratio=2.0)
-    assert design(_scene(tracers=imp)).pair_style == "granular"
+    assert design(make_scene(SOFT, tracers=imp)).pair_style == "granular"
     with pytest.warns(SceneWarning, match="lammps.pair_style"):
-        ds = design(_scene(tracers=imp, lammps={"pair_style": "gran/hooke"}))
+        ds = design(make_scene(SOFT, tracers=imp, lammps={"pair_style": "gran/hooke"}))
     assert ds.pair_style == "granular" and ds.notes
 
 
-def test_discrete_contact_duration():
+def test_discrete_contact_duration(make_scene):
     from granlmp.lammps.contact import verlet_collision
 
     # the Verlet contact is a little shorter than t_c, first order in dt/t_c
@@ -375,6 +369,6 @@ def test_discrete_contact_duration():
     d_coarse = np.mean(verlet_collision(0.5, 0.05)[1])
     assert abs(d_fine - 1.0) < 1e-3
     assert 0.97 < d_coarse < 0.99
-    ds = design(_scene(alpha=0.5))
+    ds = design(make_scene(SOFT, alpha=0.5))
     assert ds.pairs[0].tc_discrete == pytest.approx(
         ds.tc * np.mean(verlet_collision(ds.pairs[0].e_lammps, 0.05)[1]))

@@ -16,13 +16,10 @@ import os
 import shutil
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-from granlmp import Scene
 
 pytest.importorskip("lammps")
 pytest.importorskip("mpi4py")
@@ -89,12 +86,6 @@ if comm.rank == 0:
 """
 
 
-def _scene(**kw) -> Scene:
-    d = dict(SCENE)
-    d.update(kw)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return Scene.from_dict(d, warn=False)
 
 
 def _mpirun(code: str, *args: str, cwd: Path) -> dict:
@@ -106,8 +97,8 @@ def _mpirun(code: str, *args: str, cwd: Path) -> dict:
     return json.loads(lines[-1][7:])
 
 
-def test_mpi_two_ranks_matches_serial(tmp_path):
-    sc = _scene()
+def test_mpi_two_ranks_matches_serial(make_scene, tmp_path):
+    sc = make_scene(SCENE)
     out = tmp_path / "mpi.npz"
     info = _mpirun(CHILD, json.dumps(SCENE), str(out), cwd=tmp_path)
     assert info == {"size": 2, "same": True}  # both ranks returned the same samples
@@ -131,9 +122,9 @@ def test_mpi_two_ranks_matches_serial(tmp_path):
     assert rate == pytest.approx(par.meta["collisions_per_s_enskog"], rel=0.3)
 
 
-def test_mpi_interrupt_and_resume(tmp_path):
+def test_mpi_interrupt_and_resume(make_scene, tmp_path):
     d = dict(SCENE, s_max=1.5, lammps={"tc_over_tau": 3e-3})
-    sc = _scene(**d)
+    sc = make_scene(SCENE, **d)
     ck, out = tmp_path / "ck.npz", tmp_path / "mpi.npz"
     ck_copy = tmp_path / "ck_interrupted.npz"
     info = _mpirun(CHILD_RESUME, json.dumps(d), str(ck), str(out), str(ck_copy), cwd=tmp_path)

@@ -12,13 +12,10 @@ from granlmp.scene import Scene, SceneError, SceneWarning
 BASE = {"dim": 3, "n_particles": 1000, "packing_fraction": 0.1, "alpha": 0.9}
 
 
-def make(**kw):
-    d = {**BASE, **kw}
-    return Scene.from_dict(d, warn=False)
 
 
-def test_roundtrip_toml():
-    s = make(tracers={"kind": "impurity", "count": 3, "mass_ratio": 2.0, "alpha0": 0.8},
+def test_roundtrip_toml(make_scene):
+    s = make_scene(BASE, tracers={"kind": "impurity", "count": 3, "mass_ratio": 2.0, "alpha0": 0.8},
              lammps={"dt_over_tc": 0.02}, edmd={"tc_model": 1e-6})
     s2 = Scene.from_toml(s.to_toml(), warn=False)
     assert s2 == s
@@ -40,9 +37,9 @@ def test_reduced_density_alternative_and_derived():
     assert math.isclose(d2.box_length ** 2 * d2.number_density, 1000)
 
 
-def test_self_tracers_default_to_all():
-    assert make().n_tracers == 1000
-    assert make(tracers={"count": 10}).n_tracers == 10
+def test_self_tracers_default_to_all(make_scene):
+    assert make_scene(BASE).n_tracers == 1000
+    assert make_scene(BASE, tracers={"count": 10}).n_tracers == 10
 
 
 @pytest.mark.parametrize("changes, field", [
@@ -77,16 +74,16 @@ def test_self_tracers_default_to_all():
     ({"observables": ["cooling", "homogeneity"]}, "observables"),  # D* needs msd or vacf
     ({"sample_interval": 1e-308}, "sample_interval"),  # found by the fuzz test: overflowed
 ])
-def test_rejects_with_field_name(changes, field):
+def test_rejects_with_field_name(make_scene, changes, field):
     with pytest.raises(SceneError) as exc:
-        make(**changes)
+        make_scene(BASE, **changes)
     assert exc.value.field == field
     assert str(exc.value).startswith(field)
 
 
-def test_small_box_message_gives_minimum():
+def test_small_box_message_gives_minimum(make_scene):
     with pytest.raises(SceneError, match=r"n_particles >= \d+"):
-        make(n_particles=10)
+        make_scene(BASE, n_particles=10)
 
 
 def test_both_density_forms_rejected():
@@ -141,7 +138,7 @@ def test_warns_beyond_instability_length():
     assert not [x for x in w if issubclass(x.category, SceneWarning)]
 
 
-def test_observables_are_a_set_in_canonical_order():
-    a = make(observables=["vacf", "msd", "msd"])
+def test_observables_are_a_set_in_canonical_order(make_scene):
+    a = make_scene(BASE, observables=["vacf", "msd", "msd"])
     assert a.observables == ("msd", "vacf")
-    assert a.key() == make(observables=["msd", "vacf"]).key()
+    assert a.key() == make_scene(BASE, observables=["msd", "vacf"]).key()

@@ -6,7 +6,6 @@ import pytest
 
 import granlmp.workflow.run as wr
 from granlmp.analysis import ornstein_uhlenbeck_trajectory
-from granlmp.scene import Scene
 from granlmp.workflow.summary import RESULT_KEYS
 
 
@@ -25,53 +24,51 @@ def fake_engine(monkeypatch):
     return calls
 
 
-def scene():
-    return Scene.from_dict({"dim": 3, "n_particles": 500, "packing_fraction": 0.1,
-                            "alpha": 0.9, "s_max": 10.0, "sample_interval": 0.02,
-                            "n_replicas": 2, "tracers": {"count": 16}}, warn=False)
+REPLICAS = {"s_max": 10.0, "sample_interval": 0.02, "n_replicas": 2,
+            "tracers": {"count": 16}}
 
 
-def test_results_have_documented_keys_and_are_reused(tmp_path, fake_engine):
-    res = wr.run_scene(scene(), "edmd", tmp_path, progress=False, plots=False)
+def test_results_have_documented_keys_and_are_reused(make_scene, tmp_path, fake_engine):
+    res = wr.run_scene(make_scene(REPLICAS), "edmd", tmp_path, progress=False, plots=False)
     assert all(k in res for k in RESULT_KEYS)
     assert len(fake_engine) == 2
-    again = wr.run_scene(scene(), "edmd", tmp_path, progress=False, plots=False)
+    again = wr.run_scene(make_scene(REPLICAS), "edmd", tmp_path, progress=False, plots=False)
     assert len(fake_engine) == 2, "a finished scene must not be simulated again"
     assert again["cached"] and again["D_einstein"] == res["D_einstein"]
-    changed = scene().replace(alpha=0.8)
+    changed = make_scene(REPLICAS).replace(alpha=0.8)
     wr.run_scene(changed, "edmd", tmp_path, progress=False, plots=False)
     assert len(fake_engine) == 4, "another Scene is another run"
 
 
-def test_corrupted_results_are_recomputed_from_kept_trajectories(tmp_path, fake_engine):
-    wr.run_scene(scene(), "edmd", tmp_path, progress=False, plots=False)
+def test_corrupted_results_are_recomputed_from_kept_trajectories(make_scene, tmp_path, fake_engine):
+    wr.run_scene(make_scene(REPLICAS), "edmd", tmp_path, progress=False, plots=False)
     p = wr.results_path(tmp_path, "edmd")
     p.write_text(p.read_text()[:100])  # a half-written file
-    res = wr.run_scene(scene(), "edmd", tmp_path, progress=False, plots=False)
+    res = wr.run_scene(make_scene(REPLICAS), "edmd", tmp_path, progress=False, plots=False)
     assert not res["cached"]
     assert len(fake_engine) == 2, "the replica trajectories were complete and reused"
     json.loads(p.read_text())
 
 
-def test_partial_replicas_resume(tmp_path, fake_engine):
-    wr.run_scene(scene(), "edmd", tmp_path, progress=False, plots=False)
+def test_partial_replicas_resume(make_scene, tmp_path, fake_engine):
+    wr.run_scene(make_scene(REPLICAS), "edmd", tmp_path, progress=False, plots=False)
     wr.results_path(tmp_path, "edmd").unlink()
     wr.trajectory_path(tmp_path, "edmd", 1).write_bytes(b"garbage")
-    wr.run_scene(scene(), "edmd", tmp_path, progress=False, plots=False)
+    wr.run_scene(make_scene(REPLICAS), "edmd", tmp_path, progress=False, plots=False)
     assert fake_engine[2:] == [("edmd", 1)], "only the broken replica is rerun"
 
 
-def test_force_reruns(tmp_path, fake_engine):
-    wr.run_scene(scene(), "edmd", tmp_path, progress=False, plots=False)
-    wr.run_scene(scene(), "edmd", tmp_path, force=True, progress=False, plots=True)
+def test_force_reruns(make_scene, tmp_path, fake_engine):
+    wr.run_scene(make_scene(REPLICAS), "edmd", tmp_path, progress=False, plots=False)
+    wr.run_scene(make_scene(REPLICAS), "edmd", tmp_path, force=True, progress=False, plots=True)
     assert len(fake_engine) == 4
     assert (tmp_path / "edmd_msd.png").exists()
 
 
-def test_compare_two_engines_table_and_cache(tmp_path, fake_engine):
+def test_compare_two_engines_table_and_cache(make_scene, tmp_path, fake_engine):
     from granlmp.workflow.compare import compare_scene
 
-    table, text = compare_scene(scene(), tmp_path, ["edmd", "lammps"], progress=False)
+    table, text = compare_scene(make_scene(REPLICAS), tmp_path, ["edmd", "lammps"], progress=False)
     assert sorted(set(fake_engine)) == [("edmd", 0), ("edmd", 1), ("lammps", 0), ("lammps", 1)]
     for label in ("D* Einstein", "D* Green-Kubo", "homogeneous", "error bars from"):
         assert f"| {label} |" in text
@@ -80,7 +77,7 @@ def test_compare_two_engines_table_and_cache(tmp_path, fake_engine):
     assert all((tmp_path / p).exists() for p in table["plots"])
     # a second comparison reuses both results (and re-reads the trajectories for the plots)
     n = len(fake_engine)
-    table2, _ = compare_scene(scene(), tmp_path, ["edmd", "lammps"], progress=False)
+    table2, _ = compare_scene(make_scene(REPLICAS), tmp_path, ["edmd", "lammps"], progress=False)
     assert len(fake_engine) == n
     assert table2["engines"]["lammps"]["D_einstein"] == table["engines"]["lammps"]["D_einstein"]
 
