@@ -431,6 +431,21 @@ class Scene:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], warn: bool = True) -> Scene:
+        """A validated Scene from a dict with the keys of a scene file.
+
+        ``dim``, ``n_particles``, ``alpha`` and one of ``packing_fraction`` /
+        ``reduced_density`` are required; ``tracers``, ``lammps`` and ``edmd`` are nested
+        dicts. Raises :class:`SceneError` naming the first bad key and its allowed range;
+        with ``warn`` a :class:`SceneWarning` flags legal but risky choices (near freezing,
+        a box beyond the instability length).
+
+        Example
+        -------
+        >>> scene = Scene.from_dict({"dim": 3, "n_particles": 500, "packing_fraction": 0.1,
+        ...                          "alpha": 0.9, "tracers": {"count": 50}})
+        >>> scene.n_tracers
+        50
+        """
         if not isinstance(data, dict):
             raise SceneError("scene", "must be a table of keys")
         data = dict(data)
@@ -475,6 +490,14 @@ class Scene:
 
     @classmethod
     def from_toml(cls, text: str, warn: bool = True) -> Scene:
+        """A validated Scene from the text of a scene file (TOML; ``granlmp scene example``).
+
+        Example
+        -------
+        >>> Scene.from_toml("dim = 2\\nn_particles = 400\\npacking_fraction = 0.2\\n"
+        ...                 "alpha = 0.95").dim
+        2
+        """
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as exc:
@@ -483,6 +506,15 @@ class Scene:
 
     @classmethod
     def load(cls, path: str | Path, warn: bool = True) -> Scene:
+        """A validated Scene read from a scene file (:meth:`from_toml` of its text).
+
+        An unreadable or non-UTF-8 file is a :class:`SceneError` on ``path``.
+
+        Example
+        -------
+        >>> scene = Scene.load("scene.toml")        # doctest: +SKIP
+        >>> scene.save("copy.toml")                 # doctest: +SKIP
+        """
         p = Path(path)
         try:
             text = p.read_text()

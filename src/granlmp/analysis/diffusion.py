@@ -28,13 +28,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from scipy import stats
 
 from granlmp.analysis.correlate import autocorrelation, msd
 from granlmp.trajectory import Trajectory
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 MIN_REPLICA_BLOCKS = 4
 
@@ -140,6 +143,17 @@ class DiffusionAnalysis:
         Einstein fit window.
     n_blocks:
         number of independent blocks for the error bars.
+
+    Example
+    -------
+    >>> import granlmp
+    >>> scene = granlmp.Scene.from_dict({"dim": 3, "n_particles": 500,
+    ...                                  "packing_fraction": 0.1, "alpha": 0.9,
+    ...                                  "n_replicas": 4})
+    >>> analysis = DiffusionAnalysis(granlmp.simulate(scene)).run()   # doctest: +SKIP
+    >>> r = analysis.results                                           # doctest: +SKIP
+    >>> r.D_einstein, r.D_einstein_err, r.block_kind                   # doctest: +SKIP
+    >>> ax = analysis.plot("msd")                                      # doctest: +SKIP
     """
 
     def __init__(self, trajectories: Trajectory | list[Trajectory],
@@ -172,9 +186,11 @@ class DiffusionAnalysis:
         self.plateau = plateau
         self.n_blocks = n_blocks
         self.results = Results()
+        self._theory: dict[str, float] | None = None
 
     # ------------------------------------------------------------------ run
     def run(self) -> DiffusionAnalysis:
+        """Compute every curve and scalar the Scene observes into ``self.results``."""
         m = self.n_frames
         scene = self.trajectories[0].scene
         d = scene.dim
@@ -275,6 +291,49 @@ class DiffusionAnalysis:
         for k, val in sc.items():
             setattr(r, k, val)
         return self
+
+    # ---------------------------------------------------------------- plot
+    def theory(self) -> dict[str, float]:
+        """:func:`granlmp.theory.theory_table` of the trajectories' Scene (computed once)."""
+        if self._theory is None:
+            from granlmp.theory import theory_table
+
+            sc = self.trajectories[0].scene
+            self._theory = theory_table(sc.dim, sc.packing_fraction, sc.alpha, sc.alpha0,
+                                        sc.mass_ratio, sc.size_ratio)
+        return self._theory
+
+    def plot(self, kind: str = "msd", ax: Axes | None = None, theory: bool = True,
+             label: str | None = None) -> Axes:
+        """Draw one measured curve with its one-sigma band, and the theory beside it.
+
+        ``kind``: ``"msd"`` (MSD*(s)), ``"cvv"`` (C_vv*(s), log scale) or ``"D_s"``
+        (Green-Kubo D*(s), Eq. 3.20). With ``theory`` the first-cumulant curves of
+        Eqs. 4.2-4.4 are drawn dashed, and for ``"D_s"`` the second-Sonine and
+        Enskog-Lorentz D* as horizontal lines. Draws on ``ax`` (default: a new figure)
+        and returns it. Call :meth:`run` first.
+
+        Example
+        -------
+        >>> analysis = DiffusionAnalysis(trajectories).run()    # doctest: +SKIP
+        >>> ax = analysis.plot("D_s")                            # doctest: +SKIP
+        >>> ax.figure.savefig("D_s.png")                         # doctest: +SKIP
+        """
+        from granlmp.analysis import plotting
+
+        plotting.spec(kind)
+        r = self.results
+        if r.s.size == 0:
+            raise RuntimeError("plot: call run() first")
+        ax = plotting.new_axes() if ax is None else ax
+        plotting.plot_measured(ax, r, kind, label=label or self.trajectories[0].engine)
+        s_max = float(r.s[-1])
+        th = self.theory() if theory else None
+        if th is not None:
+            plotting.plot_theory(ax, kind, th, self.trajectories[0].scene.dim, s_max)
+        omega1 = r.omega1_fit if th is None else th["omega1"]
+        plotting.decorate(ax, kind, s_max, omega1)
+        return ax
 
     # -------------------------------------------------------------- blocks
     # Each block is (MSD, <v*(s).v*(0)>, <v*^2>, lags, tracer-samples); the MSD entry is
