@@ -40,6 +40,7 @@ import granlmp
 from granlmp.edmd import _core
 from granlmp.initial import initial_configuration
 from granlmp.io import atomic_write_bytes, checkpoint_path
+from granlmp.progress import progress_bar
 from granlmp.scene import Scene
 from granlmp.theory import enskog_frequency
 from granlmp.trajectory import Trajectory
@@ -179,11 +180,8 @@ class _Runner:
                 float(sc.edmd_setting("melt_collisions")) * self.n_total / 2.0))
         sysm = self.system
         assert sysm is not None
-        bar = None
-        if progress:
-            from tqdm.auto import tqdm
-
-            bar = tqdm(total=len(self.grid), initial=int(self.prog["k"]), desc="edmd samples")
+        bar = progress_bar(len(self.grid), initial=int(self.prog["k"]), desc="edmd samples",
+                           enabled=progress)
         try:
             if self.prog["phase"] == "melt":
                 sysm.set_elastic(True)

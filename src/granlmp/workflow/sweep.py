@@ -41,6 +41,7 @@ try:
 except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib  # type: ignore[no-redef]
 
+from granlmp.progress import progress_bar
 from granlmp.scene import Scene, SceneError
 from granlmp.workflow.points import point_name
 
@@ -146,10 +147,8 @@ def run_sweep(path: str | Path, out: str | Path | None = None, workers: int | No
     root = Path(out or spec.get("out") or Path("runs") / path.stem)
     root.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
-    from tqdm import tqdm
-
     jobs = [(point, scene, e) for point, scene in points for e in engines]
-    bar = tqdm(total=len(jobs), desc="sweep", disable=not progress)
+    bar = progress_bar(len(jobs), desc="sweep", enabled=progress)
 
     def record(job: tuple, get: Any) -> None:
         point, scene, e = job
