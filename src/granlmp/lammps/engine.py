@@ -44,6 +44,7 @@ import numpy as np
 
 from granlmp.analysis.homogeneity import homogeneity_monitors
 from granlmp.io import checkpoint_path
+from granlmp.progress import progress_bar
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
 
@@ -462,14 +463,8 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
         sampler.add(s=s_, t=t_, T=T_, lnT_cooled=math.log(T_) + state["ln_scale"], coll=coll,
                     **tracer, **mon)
 
-    bar = None
-    if progress and world.root:
-        try:
-            from tqdm import tqdm
-
-            bar = tqdm(total=len(grid), initial=sampler.n, desc="lammps", unit="sample")
-        except ImportError:  # pragma: no cover
-            bar = None
+    bar = progress_bar(len(grid), initial=sampler.n, desc="lammps", unit="sample",
+                       enabled=progress and world.root)
     try:
         if signals.poll():
             interrupted()
