@@ -1,9 +1,9 @@
 """Sweeps: grid expansion, validation, and a killed sweep resuming without rerunning."""
 
+import os
 import signal
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -47,23 +47,55 @@ def test_sweep_runs_in_parallel_and_reuses(tmp_path):
     assert all(r["cached"] for r in rows2)
 
 
+# The real command line in a child; once a first point is finished the engine's chunk
+# hook says so on a pipe and waits inside the second point's run for the parent's signal.
+CHILD = r"""
+import os, sys, time
+from pathlib import Path
+import granlmp.edmd.engine as engine
+from granlmp.cli import main
+
+ready_fd, out = int(sys.argv[1]), Path(sys.argv[2])
+
+def hook(runner):
+    if hook.fired or runner.prog["phase"] != "sample" or int(runner.prog["k"]) < 2:
+        return
+    if not list(out.glob("*/results_edmd.json")):
+        return
+    hook.fired = True
+    os.write(ready_fd, b"READY")
+    os.close(ready_fd)
+    time.sleep(120)  # SIGTERM raises KeyboardInterrupt in here, inside the second point
+    os._exit(3)
+
+hook.fired = False
+engine._chunk_hook = hook
+sys.exit(main(sys.argv[3:]))
+"""
+
+
 def test_killed_sweep_resumes_where_it_stopped(tmp_path):
     p = tmp_path / "sw.toml"
-    _write_sweep(p, 400.0)  # a few seconds per point
+    _write_sweep(p, 2.0)
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "granlmp.cli", "sweep", str(p), "--out", str(out),
-           "--executor", "serial", "--json"]
+    args = ["sweep", str(p), "--out", str(out), "--executor", "serial", "--json"]
+    rfd, wfd = os.pipe()
     # cwd outside the source tree: the installed package (with its compiled engine) is used
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                            cwd=tmp_path)
-    deadline = time.time() + 120
-    while time.time() < deadline and not list(out.glob("*/results_edmd.json")):
-        time.sleep(0.05)
-    proc.send_signal(signal.SIGTERM)
-    proc.wait(timeout=60)
+    proc = subprocess.Popen([sys.executable, "-c", CHILD, str(wfd), str(out), *args],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, cwd=tmp_path,
+                            pass_fds=(wfd,), text=True)
+    os.close(wfd)
+    with os.fdopen(rfd, "rb") as ready:
+        msg = ready.read()  # returns once the child is inside the second point
+    if msg:
+        proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert msg == b"READY", f"the child never reached a second point ({proc.returncode}): {err}"
+    assert proc.returncode == 130, err
     finished = {f: f.stat().st_mtime_ns for f in out.glob("*/results_edmd.json")}
-    assert 1 <= len(finished) < 3, "the kill must land mid-sweep"
-    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert len(finished) == 1, "the kill lands inside the second point"
+    r = subprocess.run([sys.executable, "-m", "granlmp.cli", *args], capture_output=True,
+                       text=True, timeout=300, cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     for f, mtime in finished.items():
         assert f.stat().st_mtime_ns == mtime, "a finished point was rerun"
