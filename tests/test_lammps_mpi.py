@@ -53,27 +53,36 @@ if comm.rank == 0:
 """
 
 CHILD_RESUME = """
-import json, os, shutil, signal, sys, threading, time
+import json, os, shutil, signal, sys
 import numpy as np
 from mpi4py import MPI
 from granlmp import Scene
+import granlmp.lammps.engine as engine
 from granlmp.lammps import run
 
 sc = Scene.from_dict(json.loads(sys.argv[1]), warn=False)
 ck = sys.argv[2]
 comm = MPI.COMM_WORLD
-if comm.rank == 0:  # Ctrl-C reaches rank 0 only, after the first periodic checkpoint
-    def _kill():
-        while not os.path.exists(ck):
-            time.sleep(0.01)
+write = engine.write_checkpoint  # rank 0 writes the checkpoints
+fired = []
+
+def write_then_interrupt(*args, **kw):
+    # Ctrl-C reaches rank 0 only, right after the first (periodic) checkpoint: the run is
+    # then mid-way by construction, and the deferred handler stops it at the next piece.
+    write(*args, **kw)
+    if not fired:
+        fired.append(True)
         os.kill(os.getpid(), signal.SIGINT)
-    threading.Thread(target=_kill, daemon=True).start()
+
+if comm.rank == 0:
+    engine.write_checkpoint = write_then_interrupt
 try:
     run(sc, checkpoint=ck)
     stopped = False
 except KeyboardInterrupt:
     stopped = True
 stopped = comm.allgather(stopped)
+engine.write_checkpoint = write
 with np.load(ck) as z:
     before = json.loads(str(z["header"]))["n_samples"]
 if comm.rank == 0:
