@@ -16,13 +16,10 @@ import os
 import shutil
 import subprocess
 import sys
-import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
-
-from granlmp import Scene
 
 pytest.importorskip("lammps")
 pytest.importorskip("mpi4py")
@@ -56,27 +53,36 @@ if comm.rank == 0:
 """
 
 CHILD_RESUME = """
-import json, os, shutil, signal, sys, threading, time
+import json, os, shutil, signal, sys
 import numpy as np
 from mpi4py import MPI
 from granlmp import Scene
+import granlmp.lammps.engine as engine
 from granlmp.lammps import run
 
 sc = Scene.from_dict(json.loads(sys.argv[1]), warn=False)
 ck = sys.argv[2]
 comm = MPI.COMM_WORLD
-if comm.rank == 0:  # Ctrl-C reaches rank 0 only, after the first periodic checkpoint
-    def _kill():
-        while not os.path.exists(ck):
-            time.sleep(0.01)
+write = engine.write_checkpoint  # rank 0 writes the checkpoints
+fired = []
+
+def write_then_interrupt(*args, **kw):
+    # Ctrl-C reaches rank 0 only, right after the first (periodic) checkpoint: the run is
+    # then mid-way by construction, and the deferred handler stops it at the next piece.
+    write(*args, **kw)
+    if not fired:
+        fired.append(True)
         os.kill(os.getpid(), signal.SIGINT)
-    threading.Thread(target=_kill, daemon=True).start()
+
+if comm.rank == 0:
+    engine.write_checkpoint = write_then_interrupt
 try:
     run(sc, checkpoint=ck)
     stopped = False
 except KeyboardInterrupt:
     stopped = True
 stopped = comm.allgather(stopped)
+engine.write_checkpoint = write
 with np.load(ck) as z:
     before = json.loads(str(z["header"]))["n_samples"]
 if comm.rank == 0:
@@ -89,12 +95,6 @@ if comm.rank == 0:
 """
 
 
-def _scene(**kw) -> Scene:
-    d = dict(SCENE)
-    d.update(kw)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return Scene.from_dict(d, warn=False)
 
 
 def _mpirun(code: str, *args: str, cwd: Path) -> dict:
@@ -106,8 +106,8 @@ def _mpirun(code: str, *args: str, cwd: Path) -> dict:
     return json.loads(lines[-1][7:])
 
 
-def test_mpi_two_ranks_matches_serial(tmp_path):
-    sc = _scene()
+def test_mpi_two_ranks_matches_serial(make_scene, tmp_path):
+    sc = make_scene(SCENE)
     out = tmp_path / "mpi.npz"
     info = _mpirun(CHILD, json.dumps(SCENE), str(out), cwd=tmp_path)
     assert info == {"size": 2, "same": True}  # both ranks returned the same samples
@@ -131,9 +131,9 @@ def test_mpi_two_ranks_matches_serial(tmp_path):
     assert rate == pytest.approx(par.meta["collisions_per_s_enskog"], rel=0.3)
 
 
-def test_mpi_interrupt_and_resume(tmp_path):
+def test_mpi_interrupt_and_resume(make_scene, tmp_path):
     d = dict(SCENE, s_max=1.5, lammps={"tc_over_tau": 3e-3})
-    sc = _scene(**d)
+    sc = make_scene(SCENE, **d)
     ck, out = tmp_path / "ck.npz", tmp_path / "mpi.npz"
     ck_copy = tmp_path / "ck_interrupted.npz"
     info = _mpirun(CHILD_RESUME, json.dumps(d), str(ck), str(out), str(ck_copy), cwd=tmp_path)

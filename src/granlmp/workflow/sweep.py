@@ -41,13 +41,11 @@ try:
 except ModuleNotFoundError:  # pragma: no cover
     import tomli as tomllib  # type: ignore[no-redef]
 
+from granlmp.progress import progress_bar
 from granlmp.scene import Scene, SceneError
+from granlmp.workflow.points import point_name
 
 SWEEP_KEYS = {"engines", "out", "base", "grid", "points"}
-
-
-def point_name(point: dict[str, Any], sep: str = ",") -> str:
-    return sep.join(f"{k}={v}" for k, v in point.items())
 
 
 def expand(spec: dict[str, Any]) -> list[tuple[dict[str, Any], Scene]]:
@@ -149,10 +147,8 @@ def run_sweep(path: str | Path, out: str | Path | None = None, workers: int | No
     root = Path(out or spec.get("out") or Path("runs") / path.stem)
     root.mkdir(parents=True, exist_ok=True)
     rows: list[dict[str, Any]] = []
-    from tqdm import tqdm
-
     jobs = [(point, scene, e) for point, scene in points for e in engines]
-    bar = tqdm(total=len(jobs), desc="sweep", disable=not progress)
+    bar = progress_bar(len(jobs), desc="sweep", enabled=progress)
 
     def record(job: tuple, get: Any) -> None:
         point, scene, e = job
