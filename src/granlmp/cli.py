@@ -131,6 +131,16 @@ def cmd_run(a: argparse.Namespace) -> int:
             res[k] = None
         _emit(res, a.json, "no D* quoted (inhomogeneous)")
         return 1
+    if "not_dilute" in res.get("flags", []) and not a.allow_not_dilute:
+        print("granlmp: the impurities shift the fluid's cooling rate (not_dilute: "
+              f"{res['error_budget']['notes'].get('concentration', '')}); the impurity's D*, "
+              "phi and omega1 are not quoted against tracer-limit theory. Use fewer or "
+              "smaller impurities or --allow-not-dilute.", file=sys.stderr)
+        for k in ("D_einstein", "D_green_kubo", "phi_measured", "omega1_fit",
+                  "D_einstein_over_theory", "D_green_kubo_over_theory"):
+            res[k] = None
+        _emit(res, a.json, "no impurity D*, phi, omega1 quoted (not dilute)")
+        return 1
     from granlmp.workflow.report import result_rows
 
     _emit(res, a.json, f"results in {out}" + ("  (cached)" if res.get("cached") else "")
@@ -231,6 +241,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--force", action="store_true", help="rerun even if results exist")
     r.add_argument("--allow-inhomogeneous", action="store_true",
                    help="quote D* even when the homogeneity monitor flags the window")
+    r.add_argument("--allow-not-dilute", action="store_true",
+                   help="quote the impurity's D*, phi, omega1 even when the impurities shift "
+                   "the fluid's cooling rate (flag not_dilute)")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--dump", action="store_true",
                    help="also write replica 0 as a LAMMPS dump (xu yu zu vx vy vz) for MDAnalysis")

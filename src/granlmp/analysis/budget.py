@@ -2,7 +2,19 @@
 
 Each component is a relative one-sigma error on D* (``None`` where it does not apply or
 was not assessed, with the reason in ``notes``); ``total`` adds the assessed components
-in quadrature and ``dominant`` names the largest.
+in quadrature and ``dominant`` names the largest. :func:`error_budget` computes it for a
+finished :class:`~granlmp.analysis.DiffusionAnalysis` (rules: docs/error-budget.md):
+
+* ``statistical``: the block error bar over D*; ``statistical_uncertainty`` =
+  1/sqrt(2(B - 1)), the relative uncertainty of that bar for B blocks;
+* ``fit_window``: D* of the late half of the fit window minus D* of the early half, over
+  D*, when that drift is resolved at two sigma of its own block error (else 0);
+* ``finite_size``: from a caller's value or callable (None: "not assessed");
+* ``concentration``: the fluid's measured cooling rate against the pure fluid's
+  (Eq. 3.17 with the a2 correction, or a reference run); ``not_dilute`` when the shift
+  exceeds max(0.5%, 2 sigma); the component is the change of the tracer-limit D*
+  (Eq. 4.7) that the shift of the bath causes;
+* ``softness``: LAMMPS only, from the caller (None: "not assessed").
 
 Example
 -------
@@ -14,11 +26,28 @@ Example
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from scipy import stats
+
+if TYPE_CHECKING:  # pragma: no cover
+    from granlmp.analysis.diffusion import DiffusionAnalysis, Results
+    from granlmp.scene import Scene
 
 #: the components, in the order they are reported (JSON keys scripts may rely on)
 COMPONENTS = ("statistical", "fit_window", "finite_size", "concentration", "softness")
+#: a cooling-rate shift below this is never called not dilute (relative)
+DILUTE_SHIFT_FLOOR = 0.005
+#: ... nor one within this many of its own standard errors
+DILUTE_SHIFT_SIGMAS = 2.0
+#: two-sided probability of the fit-window drift test (the 2-sigma level)
+DRIFT_LEVEL = 0.9545
+
+FLAG_NOT_DILUTE = "not_dilute"
+FLAG_NON_DIFFUSIVE = "non_diffusive_window"
 
 
 @dataclass(frozen=True)
@@ -39,6 +68,11 @@ class ErrorBudget:
     softness: float | None = None
     #: why a component is None, or how it was assessed
     notes: dict[str, str] = field(default_factory=dict)
+    #: the fit window, in s and in collisions per particle
+    window_s: tuple[float, float] | None = None
+    window_collisions: tuple[float, float] | None = None
+    #: reasons this D* should not be quoted as the theory's ("not_dilute", ...)
+    flags: tuple[str, ...] = ()
 
     @property
     def total(self) -> float | None:
@@ -53,11 +87,253 @@ class ErrorBudget:
         return max(vals)[1] if vals else None
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON form: the components, ``statistical_uncertainty``, ``total``, ``dominant``
-        and ``notes``."""
+        """JSON form: the components, ``statistical_uncertainty``, ``total``, ``dominant``,
+        ``notes``, the window (``window_s``, ``window_collisions``) and ``flags``."""
         out: dict[str, Any] = {c: getattr(self, c) for c in COMPONENTS}
         out["statistical_uncertainty"] = self.statistical_uncertainty
         out["total"] = self.total
         out["dominant"] = self.dominant
         out["notes"] = dict(self.notes)
+        out["window_s"] = None if self.window_s is None else list(self.window_s)
+        out["window_collisions"] = None if self.window_collisions is None \
+            else list(self.window_collisions)
+        out["flags"] = list(self.flags)
         return out
+
+
+# ------------------------------------------------------------------------ fit window
+@dataclass(frozen=True)
+class WindowDrift:
+    """D* of the early and late halves of the fit window (the fit-window rule)."""
+
+    early: float
+    late: float
+    #: late - early, and its one-sigma block error (Student-t scaled)
+    delta: float
+    delta_err: float
+    #: |delta| beyond the two-sided DRIFT_LEVEL quantile of its block spread
+    resolved: bool
+
+
+def window_drift(s: np.ndarray, curve: np.ndarray, blocks: np.ndarray,
+                 window: tuple[float, float], kind: str, dim: int) -> WindowDrift | None:
+    """Early-against-late halves of ``window`` for the Einstein (``kind = "einstein"``:
+    MSD slope / 2d, Eq. 3.13) or Green-Kubo (mean of D*(s), Eq. 3.20) estimate.
+
+    ``curve`` is the block-weighted curve the quoted D* comes from, ``blocks`` the
+    per-block curves (B, lags). None when a half holds fewer than 3 lags.
+
+    >>> s = np.arange(200) * 0.1
+    >>> msd = 6 * 0.1 * s                                  # D* = 0.1 exactly: no drift
+    >>> blk = msd + np.array([[0.0], [1e-3], [-1e-3]]) * s
+    >>> w = window_drift(s, msd, blk, (2.0, 18.0), "einstein", 3)
+    >>> abs(w.delta) < 1e-12, w.resolved
+    (True, False)
+    """
+    lo, hi = window
+    mid = 0.5 * (lo + hi)
+    halves = [(s >= lo) & (s <= mid), (s >= mid) & (s <= hi)]
+    if min(int(h.sum()) for h in halves) < 3:
+        return None
+
+    def est(c: np.ndarray, h: np.ndarray) -> float:
+        if kind == "einstein":
+            return float(np.polyfit(s[h], c[h], 1)[0] / (2 * dim))
+        return float(c[h].mean())
+
+    early, late = est(curve, halves[0]), est(curve, halves[1])
+    d_b = np.array([est(b, halves[1]) - est(b, halves[0]) for b in blocks])
+    nb = len(d_b)
+    sd = float(d_b.std(ddof=1)) / math.sqrt(nb) if nb >= 2 else math.nan
+    t68 = float(stats.t.ppf(0.5 + 0.6827 / 2, max(nb - 1, 1)))
+    t_lim = float(stats.t.ppf(0.5 + DRIFT_LEVEL / 2, max(nb - 1, 1)))
+    delta = late - early
+    # (a drift at round-off level is no drift, however small the block spread)
+    resolved = bool(math.isfinite(sd) and abs(delta) > t_lim * sd
+                    and abs(delta) > 1e-9 * max(abs(early), abs(late)))
+    return WindowDrift(early=early, late=late, delta=delta, delta_err=t68 * sd,
+                       resolved=resolved)
+
+
+# --------------------------------------------------------------------- concentration
+@dataclass(frozen=True)
+class ConcentrationCheck:
+    """The fluid's measured cooling rate against the pure fluid's."""
+
+    zeta: float
+    zeta_err: float
+    zeta_pure: float
+    #: where zeta_pure comes from: "theory (Eq. 3.17, a2)" or "reference run"
+    reference: str
+    #: the tested shift and its one-sigma error: zeta/zeta_pure - 1 (for an elastic
+    #: fluid, where zeta_pure = 0, the shift of the tracer-limit D* instead)
+    shift: float
+    shift_err: float
+    threshold: float
+    not_dilute: bool
+    #: relative change of the tracer-limit impurity D* (Eq. 4.7) that the shift causes
+    D_shift: float
+
+
+def concentration_check(scene: Scene, zeta: float, zeta_err: float | None,
+                        reference: tuple[float, float] | None = None) -> ConcentrationCheck:
+    """Test the fluid's measured cooling rate ``zeta`` (Eq. 2.25) of an impurity Scene.
+
+    The pure fluid cools at zeta*(1 + 3 a2/16) (Eq. 3.17, van Noije & Ernst), or at a
+    ``reference`` (value, error) measured in a pure-fluid run. ``not_dilute`` when
+    |shift| > max(DILUTE_SHIFT_FLOOR, DILUTE_SHIFT_SIGMAS sigma).
+    """
+    from granlmp.theory import zeta_star, zeta_star_a2
+    from granlmp.theory.mixture import tracer_D
+
+    d, eta = scene.dim, scene.packing_fraction
+    if reference is None:
+        z_ref, z_ref_err, label = zeta_star_a2(d, eta, scene.alpha), 0.0, \
+            "theory (Eq. 3.17 with a2)"
+    else:
+        z_ref, z_ref_err, label = float(reference[0]), float(reference[1]), "reference run"
+    err = 0.0 if zeta_err is None or not math.isfinite(zeta_err) else float(zeta_err)
+    z_th = zeta_star(d, eta, scene.alpha)   # the bath of the Maxwellian D* theory
+
+    def d_of(z: float) -> float:
+        return tracer_D(d, eta, scene.alpha0, scene.mass_ratio, scene.size_ratio, z)
+
+    if z_ref > 0:
+        shift = zeta / z_ref - 1.0
+        shift_err = math.hypot(err, z_ref_err * zeta / z_ref) / z_ref
+        d_shift = d_of(z_th * (1.0 + shift)) / d_of(z_th) - 1.0
+    else:  # elastic fluid: only the impurities cool it; test the D* it implies
+        d0 = d_of(0.0)
+        d_shift = d_of(zeta - z_ref) / d0 - 1.0
+        shift = d_shift
+        shift_err = abs(d_of(math.hypot(err, z_ref_err)) / d0 - 1.0)
+    threshold = max(DILUTE_SHIFT_FLOOR, DILUTE_SHIFT_SIGMAS * shift_err)
+    return ConcentrationCheck(zeta=float(zeta), zeta_err=err, zeta_pure=z_ref,
+                              reference=label, shift=shift, shift_err=shift_err,
+                              threshold=threshold, not_dilute=abs(shift) > threshold,
+                              D_shift=d_shift)
+
+
+# ------------------------------------------------------------------------ the budget
+FiniteSize = float | Callable[["Scene", "Results"], float | None] | None
+
+
+def _collisions_per_s(analysis: DiffusionAnalysis) -> float | None:
+    rates = [float(tr.collisions_per_particle[-1] / tr.s[-1])
+             for tr in analysis.trajectories if tr.s[-1] > 0]
+    return float(np.mean(rates)) if rates else None
+
+
+def _statistical(r: Results, value: float, err: float | None,
+                 notes: dict[str, str]) -> tuple[float | None, float | None]:
+    nb = r.n_blocks
+    if err is None or not math.isfinite(err) or value == 0 or nb < 2:
+        notes["statistical"] = "not assessed: fewer than 2 blocks"
+        return None, None
+    kind = {"replicas": "replicas", "tracers": "tracer groups",
+            "time": "time blocks"}.get(r.block_kind, r.block_kind)
+    notes["statistical"] = f"{nb} {kind}"
+    if r.block_kind != "replicas":
+        notes["statistical"] += (
+            f" of {r.n_replicas} replica(s): warning, tracers of one box share its "
+            "collective modes, so this bar can be too small; use n_replicas >= 4")
+    return abs(err / value), 1.0 / math.sqrt(2.0 * (nb - 1))
+
+
+def _fit_window(analysis: DiffusionAnalysis, estimator: str, value: float,
+                notes: dict[str, str]) -> float | None:
+    r = analysis.results
+    einstein = estimator == "einstein"
+    curve, blocks = (r.msd, analysis.block_msd) if einstein else (r.D_gk_s, analysis.block_gk)
+    if blocks is None or r.fit_range is None:
+        notes["fit_window"] = "not assessed: no block curves"
+        return None
+    win = (r.plateau if not einstein and r.plateau else r.fit_range)
+    wd = window_drift(r.s, curve, blocks, (win[0], win[1]), estimator,
+                      analysis.trajectories[0].scene.dim)
+    if wd is None:
+        notes["fit_window"] = "not assessed: a half of the window holds fewer than 3 lags"
+        return None
+    rel, rel_err = wd.delta / value, wd.delta_err / abs(value)
+    if wd.resolved:
+        notes["fit_window"] = (f"late - early half of the window: {rel:+.2%} ± {rel_err:.2%}"
+                               f" of D* (early {wd.early:.5g}, late {wd.late:.5g})")
+        return abs(rel)
+    notes["fit_window"] = (f"no drift resolved: late - early half {rel:+.2%} ± {rel_err:.2%}"
+                           " of D*, within 2 sigma")
+    return 0.0
+
+
+def _concentration(analysis: DiffusionAnalysis, scene: Scene,
+                   reference: tuple[float, float] | None,
+                   notes: dict[str, str]) -> tuple[float | None, bool]:
+    r = analysis.results
+    if scene.n_impurities == 0:
+        notes["concentration"] = "does not apply: self-diffusion, no impurities"
+        return None, False
+    if r.zeta_measured is None or not math.isfinite(r.zeta_measured):
+        notes["concentration"] = "not assessed: the Scene does not observe 'cooling'"
+        return None, False
+    c = concentration_check(scene, r.zeta_measured, r.zeta_measured_err, reference)
+    what = "zeta*" if c.zeta_pure > 0 else "tracer D* (elastic fluid)"
+    notes["concentration"] = (
+        f"fluid zeta* {c.zeta:.5g} ± {c.zeta_err:.2g} against pure {c.zeta_pure:.5g} "
+        f"({c.reference}): {what} shift {c.shift:+.2%} ± {c.shift_err:.2%}, threshold "
+        f"{c.threshold:.2%}" + ("; NOT DILUTE" if c.not_dilute else "")
+        + f"; tracer-limit D* moves {c.D_shift:+.2%}")
+    return abs(c.D_shift), c.not_dilute
+
+
+def error_budget(analysis: DiffusionAnalysis, scene: Scene | None = None,
+                 engine: str | None = None, *, estimator: str = "einstein",
+                 finite_size: FiniteSize = None, softness: float | None = None,
+                 zeta_reference: tuple[float, float] | None = None) -> ErrorBudget | None:
+    """The error budget of the Einstein (or ``estimator = "green_kubo"``) D* of a finished
+    analysis (None when that D* was not measured).
+
+    ``scene`` and ``engine`` default to the trajectories'. Hooks for terms assessed
+    elsewhere: ``finite_size`` (a relative error, or a callable (scene, results) -> it),
+    ``softness`` (LAMMPS: the soft-sphere bias at the run's settings), ``zeta_reference``
+    (the pure fluid's measured (zeta*, error), instead of the a2 theory).
+
+    Example
+    -------
+    >>> from granlmp.analysis import DiffusionAnalysis                  # doctest: +SKIP
+    >>> a = DiffusionAnalysis(trajectories).run()                       # doctest: +SKIP
+    >>> error_budget(a).to_dict()["dominant"]                           # doctest: +SKIP
+    'fit_window'
+    """
+    if estimator not in ("einstein", "green_kubo"):
+        raise ValueError(f"estimator: must be 'einstein' or 'green_kubo', got {estimator!r}")
+    r = analysis.results
+    tr0 = analysis.trajectories[0]
+    scene = tr0.scene if scene is None else scene
+    engine = tr0.engine if engine is None else engine
+    value, err = (r.D_einstein, r.D_einstein_err) if estimator == "einstein" \
+        else (r.D_green_kubo, r.D_green_kubo_err)
+    if value is None or not math.isfinite(value):
+        return None
+    notes: dict[str, str] = {}
+    stat, stat_u = _statistical(r, value, err, notes)
+    fw = _fit_window(analysis, estimator, value, notes)
+    fs = finite_size(scene, r) if callable(finite_size) else finite_size
+    if fs is None:
+        notes["finite_size"] = "not assessed"
+    conc, not_dilute = _concentration(analysis, scene, zeta_reference, notes)
+    if engine == "lammps":
+        if softness is None:
+            notes["softness"] = "not assessed"
+    else:
+        softness = None
+        notes["softness"] = "does not apply: hard spheres"
+    flags = ([FLAG_NOT_DILUTE] if not_dilute else []) \
+        + ([] if r.diffusive else [FLAG_NON_DIFFUSIVE])
+    rate = _collisions_per_s(analysis)
+    win = tuple(r.fit_range) if r.fit_range else None
+    return ErrorBudget(
+        statistical=stat, statistical_uncertainty=stat_u, fit_window=fw, finite_size=fs,
+        concentration=conc, softness=softness, notes=notes,
+        window_s=None if win is None else (float(win[0]), float(win[1])),
+        window_collisions=None if win is None or rate is None
+        else (float(win[0] * rate), float(win[1] * rate)),
+        flags=tuple(flags))

@@ -172,6 +172,10 @@ class DiffusionAnalysis:
         self.plateau = plateau
         self.n_blocks = n_blocks
         self.results = Results()
+        #: per-block MSD*(s) and Green-Kubo D*(s), shape (blocks, lags), after run()
+        #: (None when not observed): the error budget's fit-window rule reads them
+        self.block_msd: np.ndarray | None = None
+        self.block_gk: np.ndarray | None = None
 
     # ------------------------------------------------------------------ run
     def run(self) -> DiffusionAnalysis:
@@ -248,6 +252,7 @@ class DiffusionAnalysis:
             msd_all = (w[:, None] * msd_b).sum(0)
             D_e_b = np.array([einstein(x) for x in msd_b])
             r.msd, r.msd_err = msd_all, _sem(msd_b)
+            self.block_msd = msd_b
             sc["D_einstein"], sc["D_einstein_err"] = einstein(msd_all), float(_sem(D_e_b))
         if v is not None:
             gk_all = gk_curve(acf_all)
@@ -257,6 +262,7 @@ class DiffusionAnalysis:
             omega1_b = np.array([_fit_omega1(s, c) for c in cvv_b])
             r.cvv, r.cvv_err = cvv_all, _sem(cvv_b)
             r.D_gk_s, r.D_gk_s_err = gk_all, _sem(gk_b)
+            self.block_gk = gk_b
             sc.update({
                 "D_green_kubo": float(gk_all[pl].mean()),
                 "D_green_kubo_err": float(_sem(gk_b[:, pl].mean(1))),

@@ -9,7 +9,7 @@ from typing import Any
 from granlmp.analysis import DiffusionAnalysis
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
-from granlmp.workflow.report import error_basis, pm, ratio
+from granlmp.workflow.report import budget_summary, error_basis, pm, ratio
 from granlmp.workflow.run import analyse_scene, trajectory_path
 
 
@@ -67,6 +67,12 @@ def compare_scene(scene: Scene, out: Path, engines: list[str], force: bool = Fal
     row("homogeneous", [_homogeneous(results[e]) for e in engines], "assumed")
     # The combined sigma below is only as good as these bars (README "Analysis")
     row("error bars from", [error_basis(results[e]) for e in engines], "-")
+    # relative one-sigma budget on D*: total (dominant component)
+    row("D_E error budget", [budget_summary(results[e].get("error_budget")) for e in engines],
+        "-")
+    row("D_GK error budget", [budget_summary(results[e].get("error_budget_green_kubo"))
+                              for e in engines], "-")
+    row("flags", [", ".join(results[e].get("flags", [])) or "-" for e in engines], "-")
     table: dict[str, Any] = {"engines": results, "plots": plots}
     if len(engines) == 2:
         a, b = results[engines[0]], results[engines[1]]

@@ -35,6 +35,46 @@ def error_basis(res: dict[str, Any]) -> str:
             "near-unstable boxes; use n_replicas >= 4")
 
 
+def _pct(v: Any) -> str:
+    return "-" if v is None else f"{100 * v:.2g}%"
+
+
+def budget_summary(b: dict[str, Any] | None) -> str:
+    """'total (dominant)' of an ``error_budget`` dict, e.g. '1.1% (fit_window)'."""
+    if not b or b.get("total") is None:
+        return "-"
+    return f"{_pct(b['total'])} ({b.get('dominant')})"
+
+
+def budget_text(b: dict[str, Any] | None) -> str:
+    """One line: total, dominant and every component, 'not assessed' / '-' where absent."""
+    if not b:
+        return "-"
+    parts = []
+    for c in ("statistical", "fit_window", "finite_size", "concentration", "softness"):
+        v = b.get(c)
+        if v is None:
+            note = (b.get("notes") or {}).get(c, "")
+            parts.append(f"{c} {'not assessed' if note.startswith('not assessed') else '-'}")
+        elif c == "statistical" and b.get("statistical_uncertainty") is not None:
+            parts.append(f"{c} {_pct(v)} (bar ±{_pct(b['statistical_uncertainty'])})")
+        else:
+            parts.append(f"{c} {_pct(v)}")
+    return f"total {budget_summary(b)}: " + ", ".join(parts)
+
+
+def window_text(b: dict[str, Any] | None) -> str:
+    """The fit window in s and in collisions per particle."""
+    if not b or not b.get("window_s"):
+        return "-"
+    lo, hi = b["window_s"]
+    out = f"s = {lo:.3g}-{hi:.3g}"
+    if b.get("window_collisions"):
+        clo, chi = b["window_collisions"]
+        out += f" ({clo:.3g}-{chi:.3g} collisions per particle)"
+    return out
+
+
 def result_rows(res: dict[str, Any]) -> list[tuple[str, Any]]:
     """Human-readable rows of one results dictionary."""
     h = res.get("homogeneity", {})
@@ -56,6 +96,10 @@ def result_rows(res: dict[str, Any]) -> list[tuple[str, Any]]:
         ("homogeneous", f"{h.get('homogeneous')} (flags: {', '.join(h.get('flags', [])) or '-'})"),
         ("diffusive regime reached", res.get("diffusive", True)),
         ("error bars from", error_basis(res)),
+        ("D* Einstein error budget", budget_text(res.get("error_budget"))),
+        ("D* Green-Kubo error budget", budget_text(res.get("error_budget_green_kubo"))),
+        ("fit window", window_text(res.get("error_budget"))),
+        ("flags (do not quote)", ", ".join(res.get("flags", [])) or "-"),
         ("wall / cpu s", f"{res['wall_s']:.3g} / {res['cpu_s']:.3g}"),
     ]
     return rows

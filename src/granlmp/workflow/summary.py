@@ -9,6 +9,7 @@ import numpy as np
 
 from granlmp import __version__
 from granlmp.analysis import DiffusionAnalysis
+from granlmp.analysis.budget import FiniteSize, error_budget
 from granlmp.analysis.homogeneity import homogeneity_report
 from granlmp.io import finite_tree
 from granlmp.scene import Scene
@@ -16,13 +17,14 @@ from granlmp.trajectory import Trajectory
 
 # Bumped whenever the analysis of unchanged trajectories would give other numbers, so
 # cached results are re-analysed (from the kept trajectories, without a rerun).
-ANALYSIS_VERSION = 10  # 10: impurity term in the clustering test; 9: observables honoured
+ANALYSIS_VERSION = 11  # 11: error_budget and flags; 10: impurity term in the clustering
+# test; 9: observables honoured
 
 # Keys scripts may rely on (issue: shared analysis).
 RESULT_KEYS = (
     "engine", "D_einstein", "D_einstein_err", "D_green_kubo", "D_green_kubo_err",
     "D_theory", "D_theory_sonine2", "phi_measured", "zeta_measured", "omega1_fit",
-    "collisions_per_particle", "wall_s", "cpu_s",
+    "collisions_per_particle", "wall_s", "cpu_s", "error_budget", "flags",
 )
 
 
@@ -42,8 +44,16 @@ def scene_theory(scene: Scene) -> dict[str, float]:
 
 
 def summarize(trajectories: list[Trajectory], engine: str,
-              analysis: DiffusionAnalysis | None = None) -> dict[str, Any]:
-    """Analyse ``trajectories`` (replicas of one Scene) and set them beside the theory."""
+              analysis: DiffusionAnalysis | None = None,
+              zeta_reference: tuple[float, float] | None = None,
+              finite_size: FiniteSize = None) -> dict[str, Any]:
+    """Analyse ``trajectories`` (replicas of one Scene) and set them beside the theory.
+
+    ``error_budget`` (Einstein D*) and ``error_budget_green_kubo`` come from
+    :func:`granlmp.analysis.budget.error_budget` (``zeta_reference``: the pure fluid's
+    measured cooling rate, ``finite_size``: its hook); ``flags`` lists every reason a
+    number should not be quoted (homogeneity flags, ``not_dilute``, ``non_diffusive_window``).
+    """
     scene = trajectories[0].scene
     if analysis is None:
         analysis = DiffusionAnalysis(trajectories).run()
@@ -71,4 +81,12 @@ def summarize(trajectories: list[Trajectory], engine: str,
     out["theory"] = {k: finite_tree(v) for k, v in th.items()}
     out["engine_meta"] = trajectories[0].meta
     out["complete"] = all(t.complete for t in trajectories)
+    budgets = [error_budget(analysis, scene, engine, estimator=e, finite_size=finite_size,
+                            zeta_reference=zeta_reference) for e in ("einstein", "green_kubo")]
+    out["error_budget"] = finite_tree(budgets[0].to_dict()) if budgets[0] else None
+    out["error_budget_green_kubo"] = finite_tree(budgets[1].to_dict()) if budgets[1] else None
+    flags = list(out["homogeneity"].get("flags", []))
+    for b in budgets:
+        flags += [f for f in (b.flags if b else ()) if f not in flags]
+    out["flags"] = flags
     return out

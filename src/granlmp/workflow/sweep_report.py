@@ -6,17 +6,17 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-from granlmp.workflow.report import pm, ratio
+from granlmp.workflow.report import budget_summary, pm, ratio
 from granlmp.workflow.sweep import point_name
 
 
 def sweep_table(rows: list[dict[str, Any]]) -> str:
     lines = ["| engine | point | D* Einstein | D* Green-Kubo | D* theory | D_E/D_th | "
-             "D_GK/D_th | L/L_shear | homogeneous |", "|---" * 9 + "|"]
+             "D_GK/D_th | L/L_shear | homogeneous | D_E budget | flags |", "|---" * 11 + "|"]
     for r in rows:
         pt = point_name(r["point"], ", ")
         if "error" in r:
-            lines.append(f"| {r['engine']} | {pt} | failed: {r['error']} |||||||")
+            lines.append(f"| {r['engine']} | {pt} | failed: {r['error']} |||||||||")
             continue
         h = r.get("homogeneity", {})
         lines.append(
@@ -24,7 +24,8 @@ def sweep_table(rows: list[dict[str, Any]]) -> str:
             f"{pm(r['D_green_kubo'], r['D_green_kubo_err'])} | {pm(r['D_theory'], None)} | "
             f"{ratio(r['D_einstein'], r['D_theory'])} | "
             f"{ratio(r['D_green_kubo'], r['D_theory'])} | "
-            f"{h.get('L_over_L_shear', float('nan')):.2f} | {h.get('homogeneous')} |")
+            f"{h.get('L_over_L_shear', float('nan')):.2f} | {h.get('homogeneous')} | "
+            f"{budget_summary(r.get('error_budget'))} | {', '.join(r.get('flags', [])) or '-'} |")
     return "\n".join(lines)
 
 
