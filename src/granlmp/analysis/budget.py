@@ -214,6 +214,18 @@ def concentration_check(scene: Scene, zeta: float, zeta_err: float | None,
                               D_shift=d_shift)
 
 
+def reference_scene(scene: Scene) -> Scene | None:
+    """The pure-fluid Scene whose measured cooling rate is the ``not_dilute`` reference of
+    an impurity Scene (None for self-diffusion or when the cooling is not observed): the
+    same fluid, box rule and settings without the impurities, 8 tagged fluid particles,
+    half the replicas (at least 2)."""
+    if scene.n_impurities == 0 or "cooling" not in scene.observables:
+        return None
+    return scene.replace(tracers={"kind": "self", "count": min(8, scene.n_particles)},
+                         observables=["msd", "cooling"],
+                         n_replicas=max(2, scene.n_replicas // 2))
+
+
 # ------------------------------------------------------------------------ the budget
 FiniteSize = float | Callable[["Scene", "Results"], float | None] | None
 

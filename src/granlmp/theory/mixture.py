@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 from granlmp.theory.contact import sphere_volume
 
@@ -188,3 +189,40 @@ def tracer_D(dim: int, eta: float, alpha0: float, mass_ratio: float, size_ratio:
     z = max(float(zeta), 0.0)
     phi = _phi_root(h(alpha0, mass_ratio), z / (2.0 * nu))
     return phi / (2.0 * (nu * math.sqrt(1.0 + phi) - z / 2.0))
+
+
+#: estimated shifts below this (relative) are not worth a warning (the not_dilute floor)
+WARN_SHIFT = 0.005
+
+
+def _scene_shift(scene: Any, count: int) -> float:
+    """The tested shift of a Scene with ``count`` impurities: zeta* (or, for an elastic
+    fluid, the tracer D*) relative to the pure fluid."""
+    est = cooling_shift(scene.dim, scene.packing_fraction, scene.alpha, scene.n_particles,
+                        count, scene.mass_ratio, scene.size_ratio, scene.alpha0,
+                        scene.alpha00)
+    return est.shift if est.zeta_pure > 0 else est.D_shift
+
+
+def dilution_warning(scene: Any) -> str | None:
+    """A warning for Scene validation when the impurities are estimated (Maxwellian
+    mixture HCS, :func:`cooling_shift`) to shift the fluid's cooling rate by more than
+    ``WARN_SHIFT``, with the largest count that stays below it; None otherwise."""
+    n0 = scene.n_impurities
+    if n0 == 0:
+        return None
+    try:
+        shift = _scene_shift(scene, n0)
+    except (ValueError, ArithmeticError):  # an estimate must never break validation
+        return None
+    if abs(shift) <= WARN_SHIFT:
+        return None
+    lo, hi = 0, n0        # largest count below the threshold, by bisection
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if abs(_scene_shift(scene, mid)) <= WARN_SHIFT else (lo, mid)
+    return (f"tracers.count: {n0} impurities (m0/m = {scene.mass_ratio:g}, sigma0/sigma = "
+            f"{scene.size_ratio:g}) are estimated to shift the fluid's cooling rate by "
+            f"{shift:+.1%} (binary-mixture HCS), beyond {WARN_SHIFT:.1%}: the bath is not "
+            f"the tracer limit of the theory and the run will likely be flagged not_dilute; "
+            f"use tracers.count <= {max(lo, 1)} (more replicas instead)")

@@ -100,6 +100,23 @@ def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = Fals
     return analyse_scene(scene, engine, out_dir, force, progress, plots, dump, writer)[0]
 
 
+def pure_reference(scene: Scene, engine: str, out: Path, force: bool = False,
+                   progress: bool = False, writer: bool = True) -> tuple[float, float] | None:
+    """The pure fluid's measured (zeta*, error) at the Scene's settings, for an impurity
+    Scene that observes the cooling (None otherwise): run (or reused) in OUT/pure_reference
+    with the same engine, so that theory errors and the engine's own biases cancel in the
+    not_dilute test (docs/error-budget.md)."""
+    from granlmp.analysis.budget import reference_scene
+
+    ref = reference_scene(scene)
+    if ref is None:
+        return None
+    res, _ = analyse_scene(ref, engine, out / "pure_reference", force=force,
+                           progress=progress, plots=False, writer=writer)
+    z, dz = res.get("zeta_measured"), res.get("zeta_measured_err")
+    return None if z is None or dz is None else (float(z), float(dz))
+
+
 def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
                   progress: bool = True, plots: bool = True, dump: bool = False,
                   writer: bool | None = None) -> tuple[dict[str, Any], Results | None]:
@@ -132,7 +149,9 @@ def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = 
                     tr.write_lammps_dump(out / f"trajectory_{engine}_r0.lammpstrj")
         trajs.append(tr)
     analysis = DiffusionAnalysis(trajs).run()
-    res = summarize(trajs, engine, analysis)
+    # impurities: the pure fluid's measured cooling rate is the not_dilute reference
+    zeta_ref = pure_reference(scene, engine, out, force, progress, root)
+    res = summarize(trajs, engine, analysis, zeta_reference=zeta_ref)
     if plots and root:
         from granlmp.workflow.plots import plot_observables
 

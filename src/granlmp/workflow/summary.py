@@ -89,4 +89,5 @@ def summarize(trajectories: list[Trajectory], engine: str,
     for b in budgets:
         flags += [f for f in (b.flags if b else ()) if f not in flags]
     out["flags"] = flags
+    out["zeta_reference"] = None if zeta_reference is None else list(zeta_reference)
     return out
