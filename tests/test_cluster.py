@@ -10,7 +10,7 @@ import tomli_w
 
 BASE = {"dim": 3, "n_particles": 300, "packing_fraction": 0.1, "alpha": 1.0,
         "s_equilibrate": 0.5, "s_max": 2.0, "sample_interval": 0.05,
-        "tracers": {"count": 50}}
+        "tracers": {"count": 50}, "n_replicas": 1}
 
 
 def _sweep(tmp_path: Path) -> Path:

@@ -12,7 +12,7 @@ from granlmp.workflow.run import run_scene
 def results(tmp_path_factory):
     sc = Scene.from_dict({"dim": 3, "n_particles": 400, "packing_fraction": 0.03,
                           "alpha": 0.95, "s_equilibrate": 2.0, "s_max": 10.0,
-                          "sample_interval": 0.02, "seed": 11,
+                          "sample_interval": 0.02, "seed": 11, "n_replicas": 1,
                           "lammps": {"tc_over_tau": 3e-3}}, warn=False)
     out = tmp_path_factory.mktemp("agree")
     return {e: run_scene(sc, e, out, progress=False, plots=False) for e in ("edmd", "lammps")}

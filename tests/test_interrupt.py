@@ -18,6 +18,7 @@ s_equilibrate = 1.0
 s_max = 150.0
 sample_interval = 0.5
 seed = 5
+n_replicas = 1
 [tracers]
 count = 20
 """

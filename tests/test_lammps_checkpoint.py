@@ -35,7 +35,7 @@ from granlmp.lammps.checkpoint import (  # noqa: E402
 # ~2-3 s of LAMMPS on one free core; the first periodic checkpoint (10 % of the 76
 # samples) appears after ~0.5 s; 8 tracers, so that run_scene can analyse it.
 SCENE = dict(dim=3, n_particles=300, alpha=0.9, packing_fraction=0.1, s_equilibrate=0.1,
-             s_max=3.0, sample_interval=0.04, cooling="free",
+             s_max=3.0, sample_interval=0.04, cooling="free", n_replicas=1,
              lammps={"tc_over_tau": 3e-3}, tracers=dict(kind="self", count=8))
 
 CHILD = """

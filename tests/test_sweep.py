@@ -12,7 +12,7 @@ from granlmp.workflow.sweep import expand, run_sweep
 
 BASE = {"dim": 3, "n_particles": 300, "packing_fraction": 0.1, "alpha": 1.0,
         "s_equilibrate": 0.5, "s_max": 2.0, "sample_interval": 0.05,
-        "tracers": {"count": 50}}
+        "tracers": {"count": 50}, "n_replicas": 1}
 
 
 def test_expand_grid_and_points():

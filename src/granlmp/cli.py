@@ -29,7 +29,7 @@ s_equilibrate = 5.0         # collision-number units discarded first
 s_max = 20.0                # length of the measured window in s
 sample_interval = 0.02
 seed = 1
-n_replicas = 2
+n_replicas = 8              # independent runs: the error bar is their spread
 
 [tracers]
 kind = "self"               # or "impurity" with count, mass_ratio, size_ratio, alpha0

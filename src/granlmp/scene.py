@@ -183,7 +183,9 @@ class Scene:
     s_max: float = 20.0
     sample_interval: float = 0.1
     seed: int = 1
-    n_replicas: int = 1
+    # replicas are the error bars' blocks: with B of them the bar is itself uncertain by
+    # 1/sqrt(2(B-1)), 27% at 8 (docs/error-budget.md)
+    n_replicas: int = 8
     observables: tuple[str, ...] = ("msd", "vacf", "cooling", "homogeneity")
     lammps: dict[str, Any] = field(default_factory=dict)
     edmd: dict[str, Any] = field(default_factory=dict)
