@@ -5,10 +5,13 @@
   covers the grand mean, and the spread of the bar itself against 1/sqrt(2(B-1)).
 * ``dilute``: the fluid's cooling rate with impurities against the pure fluid's
   (theory, a measured pure run, and the mixture estimate granlmp.theory.mixture).
-* ``window``: the fit-window drift of one scene over seeds.
+* ``pure``: the pure fluid's cooling rate against the a2 theory (why not_dilute needs a
+  measured reference).
+* ``window``: the fit-window budget of one scene.
 
     python benchmarks/study_error_budget.py coverage [--seeds 100] [--replicas 4 8] [--json]
     python benchmarks/study_error_budget.py dilute [--n 4000] [--replicas 4] [--json]
+    python benchmarks/study_error_budget.py pure [--dim 3] [--n 2000] [--eta 0.1] [--alpha 0.9]
     python benchmarks/study_error_budget.py window [--n 864] [--eta 0.1] [--alpha 0.8]
 """
 
@@ -100,6 +103,24 @@ def dilute(a: argparse.Namespace) -> list[dict[str, Any]]:
     return rows
 
 
+def pure(a: argparse.Namespace) -> list[dict[str, Any]]:
+    """The pure fluid's measured cooling rate against zeta*(1 + 3 a2/16) (Eq. 3.17)."""
+    from granlmp.theory import zeta_star_a2
+
+    sc = _scene(dim=a.dim, n_particles=a.n, packing_fraction=a.eta, alpha=a.alpha,
+                s_equilibrate=5.0, s_max=30.0, sample_interval=0.1, seed=3,
+                tracers={"kind": "self", "count": 20}, observables=["msd", "cooling"],
+                n_replicas=a.replicas)
+    t0 = time.process_time()
+    trs = [run(sc, replica=k) for k in range(a.replicas)]
+    r = DiffusionAnalysis(trs).run().results
+    th = zeta_star_a2(a.dim, a.eta, a.alpha)
+    return [{"study": "pure", "dim": a.dim, "n": a.n, "eta": a.eta, "alpha": a.alpha,
+             "replicas": a.replicas, "zeta": r.zeta_measured, "zeta_err": r.zeta_measured_err,
+             "zeta_theory_a2": th, "rel": r.zeta_measured / th - 1,
+             "rel_err": r.zeta_measured_err / th, "cpu_s": time.process_time() - t0}]
+
+
 def window(a: argparse.Namespace) -> list[dict[str, Any]]:
     """The fit-window drift of one self-diffusion scene, replicas as blocks."""
     sc = _scene(dim=3, n_particles=a.n, packing_fraction=a.eta, alpha=a.alpha,
@@ -132,6 +153,12 @@ def main() -> None:
     d = sub.add_parser("dilute")
     d.add_argument("--n", type=int, default=4000)
     d.add_argument("--replicas", type=int, default=4)
+    p = sub.add_parser("pure")
+    p.add_argument("--dim", type=int, default=3)
+    p.add_argument("--n", type=int, default=2000)
+    p.add_argument("--eta", type=float, default=0.1)
+    p.add_argument("--alpha", type=float, default=0.9)
+    p.add_argument("--replicas", type=int, default=8)
     w = sub.add_parser("window")
     w.add_argument("--n", type=int, default=864)
     w.add_argument("--eta", type=float, default=0.1)
@@ -139,10 +166,10 @@ def main() -> None:
     w.add_argument("--s-max", type=float, default=90.0)
     w.add_argument("--replicas", type=int, default=4)
     w.add_argument("--seed", type=int, default=1)
-    for p in (c, d, w):
-        p.add_argument("--json", action="store_true", help="one JSON object per line")
+    for sp in (c, d, p, w):
+        sp.add_argument("--json", action="store_true", help="one JSON object per line")
     a = ap.parse_args()
-    rows = {"coverage": coverage, "dilute": dilute, "window": window}[a.study](a)
+    rows = {"coverage": coverage, "dilute": dilute, "pure": pure, "window": window}[a.study](a)
     for r in rows:
         if a.json:
             print(json.dumps(r))
