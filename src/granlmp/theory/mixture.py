@@ -144,10 +144,13 @@ def cooling_shift(dim: int, eta: float, alpha: float, n_fluid: int, n_impurities
         # the impurity's cooling rate grows from -inf (phi -> 0: cold impurity heated) and
         # exceeds any fluid rate for a hot one: a bracket widened geometrically
         lo, hi = 1e-6, 1.0
-        while f(hi) < 0:
-            hi *= 2.0
-        while f(lo) > 0:
-            lo /= 2.0
+        for _ in range(200):
+            if f(hi) >= 0 and f(lo) <= 0:
+                break
+            hi, lo = (hi * 2.0 if f(hi) < 0 else hi), (lo / 2.0 if f(lo) > 0 else lo)
+        else:
+            raise ValueError("no homogeneous cooling state of the mixture (no temperature "
+                             "ratio where both species cool at the same rate)")
         phi = brentq(f, lo, hi, xtol=1e-14, rtol=1e-14)
         z_f0 = parts(phi)[0]
     zeta_f = zeta_ff + z_f0
