@@ -216,7 +216,7 @@ def dilution_warning(scene: Any) -> str | None:
         return None
     try:
         shift = _scene_shift(scene, n0)
-    except (ValueError, ArithmeticError):  # an estimate must never break validation
+    except (ValueError, ArithmeticError, RuntimeError):  # an estimate never breaks validation
         return None
     if abs(shift) <= WARN_SHIFT:
         return None

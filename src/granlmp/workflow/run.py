@@ -7,6 +7,7 @@ Layout of an output folder::
     OUT/trajectory_<engine>_r0.lammpstrj the first replica as a LAMMPS dump (MDAnalysis)
     OUT/results_<engine>.json           analysis + theory (written last, atomically)
     OUT/*.png                           MSD*(s), C_vv*(s), D*(s) with the theory curves
+    OUT/pure_reference/                 impurity Scenes: the pure fluid, the not_dilute reference
 
 A results file is reused only when it parses, has every key of ``RESULT_KEYS``, is
 complete, and names the same Scene hash, engine and code version. Anything else
