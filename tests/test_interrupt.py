@@ -24,6 +24,7 @@ s_equilibrate = 2.0
 s_max = 12.0
 sample_interval = 0.5
 seed = 5
+n_replicas = 1
 [tracers]
 count = 20
 """
