@@ -167,6 +167,18 @@ def cmd_demo(a: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_plan(a: argparse.Namespace) -> int:
+    from granlmp.workflow.plan import format_plan, plan
+
+    p = plan(a.dim, a.eta, a.alpha, alpha0=a.alpha0, mass_ratio=a.mass_ratio,
+             size_ratio=a.size_ratio, target_error=a.target_error, engine=a.engine)
+    if a.output:
+        p.scene.save(a.output)
+    _emit(p.to_dict(), a.json, format_plan(p) + (f"\nscene written to {a.output}"
+                                                 if a.output else ""))
+    return 0
+
+
 def cmd_lammps_input(a: argparse.Namespace) -> int:
     from granlmp.lammps import write_input
 
@@ -264,6 +276,23 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--force", action="store_true")
     d.add_argument("--json", action="store_true")
     d.set_defaults(func=cmd_demo)
+
+    pl = sub.add_parser("plan", help="the cheapest run for a target error on D*",
+                        description="Plan N, replicas, s_max and sample_interval for a "
+                        "target relative error on D* from a short probe run and a cost "
+                        "model calibrated on this machine (cached).")
+    pl.add_argument("--dim", type=int, required=True, choices=(2, 3))
+    pl.add_argument("--packing-fraction", "--eta", dest="eta", type=float, required=True)
+    pl.add_argument("--alpha", type=float, required=True, help="fluid-fluid restitution")
+    pl.add_argument("--alpha0", type=float, default=None, help="fluid-impurity restitution")
+    pl.add_argument("--mass-ratio", type=float, default=1.0, help="m0/m")
+    pl.add_argument("--size-ratio", type=float, default=1.0, help="sigma0/sigma")
+    pl.add_argument("--target-error", type=float, required=True,
+                    help="relative one-sigma error on D*, e.g. 0.01")
+    pl.add_argument("--engine", choices=("edmd", "lammps"), default="edmd")
+    pl.add_argument("-o", "--output", metavar="PLANNED.toml", help="write the planned Scene")
+    pl.add_argument("--json", action="store_true")
+    pl.set_defaults(func=cmd_plan)
 
     lm = sub.add_parser("lammps", help="LAMMPS tools: input, calibrate",
                         description="'input SCENE.toml' writes the plain LAMMPS input of a "
