@@ -9,9 +9,11 @@ Engine CPU per replica (what ``results.json`` reports as ``cpu_s``, summed over 
 * LAMMPS: ``c0 + c_work * N_total * steps + c_sample * N_total * M``, steps = the
   equilibration and production step counts of :func:`granlmp.lammps.inputs.run_counts`.
 
-Analysis CPU (DiffusionAnalysis and the summary): ``c_analysis * n_tracers * R * F log2 F``
-with F the FFT length (the next power of two above 2M), since the origin-averaged MSD and
-autocorrelation are one FFT per tracer and coordinate.
+Post-processing CPU of ``granlmp run`` (DiffusionAnalysis, the summary with its theory
+table and error budget, and writing the trajectory files):
+``c_post0 + R * n_tracers * (c_analysis * F log2 F + c_io * M)``, with F the FFT length
+(the next power of two above 2M): the origin-averaged MSD and autocorrelation are one FFT
+per tracer and coordinate, and the files hold M samples per tracer.
 
 The coefficients come from a few probe runs (non-negative least squares) and are cached
 in ``$GRANLMP_CACHE_DIR`` (default ``$XDG_CACHE_HOME/granlmp`` or ``~/.cache/granlmp``),
@@ -37,6 +39,7 @@ import platform
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -101,6 +104,7 @@ class CostPrediction:
 
     engine: str
     engine_s: float
+    #: analysis, summary and trajectory files
     analysis_s: float
 
     @property
@@ -118,6 +122,8 @@ class CostModel:
     c_work: float       # s per particle-collision (edmd) or atom-step (lammps)
     c_sample: float     # s per particle and sample
     c_analysis: float   # s per tracer-replica and F log2 F of the FFT length F
+    c_io: float         # s per tracer-replica and sample (trajectory files)
+    c_post0: float      # s per run (theory table, summary)
     calibrated: str     # ISO date and time of the probe (UTC)
     machine: str
     cpu: str
@@ -130,8 +136,8 @@ class CostModel:
 
     def predict(self, scene: Scene) -> CostPrediction:
         eng = scene.n_replicas * self.replica_s(scene)
-        an = self.c_analysis * _fft_work(scene) * scene.n_replicas
-        return CostPrediction(self.engine, eng, an)
+        per = self.c_analysis * _fft_work(scene) + self.c_io * scene.n_tracers * scene.n_samples
+        return CostPrediction(self.engine, eng, self.c_post0 + scene.n_replicas * per)
 
     def matches_here(self) -> bool:
         return (self.machine == platform.node() and self.cpu == cpu_model()
@@ -157,33 +163,47 @@ def _probe_scene(engine: str, dim: int, n: int, eta: float, s_max: float,
 
 
 def calibrate(engine: str, dim: int = 3) -> CostModel:
-    """Run the probe Scenes of ``engine`` and fit the cost coefficients (a few seconds)."""
+    """Run the probe Scenes of ``engine`` through ``granlmp run`` (in a temporary folder)
+    and fit the cost coefficients by non-negative least squares (a few seconds)."""
+    import tempfile
+
     from scipy.optimize import nnls
 
-    from granlmp.analysis import DiffusionAnalysis
     from granlmp.engines import run_engine
+    from granlmp.workflow.run import run_scene
 
-    rows, cpu, an_rows, an_cpu = [], [], [], []
-    for n, eta, s_max, dt in _PROBES[engine]:
-        sc = _probe_scene(engine, dim, n, eta, s_max, dt)
-        tr = run_engine(engine, sc, replica=0)
-        rows.append([1.0, engine_work(sc, engine), sc.n_total * sc.n_samples])
-        cpu.append(float(tr.meta["cpu_s"]))
-        if engine == "edmd":  # the analysis does not depend on the engine
+    rows, cpu, post_rows, post = [], [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, (n, eta, s_max, dt) in enumerate(_PROBES[engine]):
+            sc = _probe_scene(engine, dim, n, eta, s_max, dt)
+            rows.append([1.0, engine_work(sc, engine), sc.n_total * sc.n_samples])
+            if engine != "edmd":  # post-processing does not depend on the engine
+                cpu.append(float(run_engine(engine, sc).meta["cpu_s"]))
+                continue
             c = time.process_time()
-            DiffusionAnalysis([tr]).run()
-            an_cpu.append(time.process_time() - c)
-            an_rows.append(_fft_work(sc))
-    a = np.asarray(rows)
-    scale = a.max(axis=0)  # column scaling keeps nnls well conditioned
-    coef = nnls(a / scale, np.asarray(cpu))[0] / scale
-    c_an = float(np.dot(an_rows, an_cpu) / np.dot(an_rows, an_rows)) if an_rows \
-        else cost_model("edmd", dim).c_analysis
+            res = run_scene(sc, engine, Path(tmp) / str(k), force=True, progress=False,
+                            plots=False)
+            total = time.process_time() - c
+            cpu.append(float(res["cpu_s"]))
+            post_rows.append([1.0, _fft_work(sc), sc.n_tracers * sc.n_samples])
+            post.append(max(0.0, total - float(res["cpu_s"])))
+    coef = _nnls(np.asarray(rows), np.asarray(cpu), nnls)
+    if engine == "edmd":
+        pc = _nnls(np.asarray(post_rows), np.asarray(post), nnls)
+    else:
+        m = cost_model("edmd", dim)
+        pc = np.array([m.c_post0, m.c_analysis, m.c_io])
     return CostModel(engine=engine, dim=dim, c0=float(coef[0]), c_work=float(coef[1]),
-                     c_sample=float(coef[2]), c_analysis=c_an,
+                     c_sample=float(coef[2]), c_analysis=float(pc[1]), c_io=float(pc[2]),
+                     c_post0=float(pc[0]),
                      calibrated=datetime.datetime.now(datetime.timezone.utc)
                      .isoformat(timespec="seconds"),
                      machine=platform.node(), cpu=cpu_model(), code_version=__version__)
+
+
+def _nnls(a: np.ndarray, y: np.ndarray, nnls: Any) -> np.ndarray:
+    scale = a.max(axis=0)  # column scaling keeps nnls well conditioned
+    return nnls(a / scale, y)[0] / scale
 
 
 def cost_model(engine: str, dim: int = 3, recalibrate: bool = False) -> CostModel:

@@ -1,26 +1,32 @@
 """``granlmp plan``: the cheapest run whose predicted error budget on D* is at most a target.
 
-The planner fixes what the physics fixes and measures what it cannot predict:
+The planner fixes what the physics fixes and measures what it cannot predict (the
+numbers are the defaults of :class:`PlanRules`):
 
-* N: the largest box at most ``BOX_FRACTION`` of the smaller of the HCS shear and
-  clustering instability lengths (:func:`granlmp.theory.instability_lengths`), capped at
-  ``N_MAX`` particles and never below the validator's smallest box (``particles_for``);
+* N: the largest box at most 0.8 of the smaller of the HCS shear and clustering
+  instability lengths (:func:`granlmp.theory.instability_lengths`), at most 2000
+  particles and never below the validator's smallest box (:func:`particles_for`); lowered
+  (not below 250) when 8 replicas of that box would beat the target;
 * ``sample_interval`` resolves the initial decay of C_vv* (at most 0.1/omega1*, Eq. 4.6),
-  ``s_max`` = ``S_MAX_OMEGA1``/omega1*, so that the default fit window [5/omega1*, s_max/3]
-  is diffusive; ``s_equilibrate`` = ``S_EQUILIBRATE``;
+  ``s_max`` = 40/omega1*, so that the default fit window [5/omega1*, s_max/3] is
+  diffusive; ``s_equilibrate`` = 3;
 * impurities (when m0/m, sigma0/sigma or alpha0 differ from the fluid): as many as keep
-  them dilute by :func:`dilute_impurity_count`;
-* a probe: ``PROBE_REPLICAS`` event-driven replicas of that Scene (other seeds than the
-  planned run) give the relative spread of D* per replica, ``sigma_1``, and the systematic
-  terms of the error budget. The statistical term of B replicas is t_B sigma_1/sqrt(B)
-  (t_B the Student factor the analysis applies); B is the smallest number >= ``MIN_REPLICAS``
-  that keeps the total (quadrature) at most the target. With the default window rule,
-  sigma_1 does not depend on s_max (measured; docs/error-budget.md, "Planning a run"),
-  so s_max stays at its minimum and only B grows;
+  the estimated cooling shift of the fluid within half the ``not_dilute`` threshold
+  (:func:`dilute_impurity_count`);
+* a probe: 16 event-driven replicas of that Scene (other seeds than the planned run)
+  give the relative spread of D* between replicas, sigma_1, the fit-window drift (the
+  error budget's late-minus-early rule) and the concentration term. sigma_1 ~ N^(-1/2)
+  (measured) carries a first probe of at most 500 particles to the candidate N; the
+  chosen N is probed again. The statistical term of B replicas is t_B sigma_1/sqrt(B) (t_B
+  the Student factor the analysis applies); the drift counts once B replicas resolve it
+  at 2 sigma. B is the smallest number >= 8 that keeps the total (quadrature) at most
+  the target;
 * CPU from :mod:`granlmp.workflow.cost_model` (calibrated on this machine, cached).
 
-Where the target is below the floor of the systematic terms, or no stable box exists, the
-plan says so (``reachable = False``) and gives the best reachable error.
+Where the target is not above the systematic floor (the drift and concentration terms,
+which more replicas do not reduce), or no stable box exists, the plan says so
+(``reachable = False``), gives the best reachable error and plans for the floor plus half
+of it in statistics. Measurements behind the rules: docs/error-budget.md, "Planning a run".
 
 Example
 -------
@@ -34,7 +40,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from granlmp.analysis.budget import ErrorBudget
@@ -42,25 +48,40 @@ from granlmp.scene import MIN_BOX_DIAMETERS, Scene, SceneError
 from granlmp.theory import number_density
 from granlmp.workflow.cost_model import CostPrediction, cache_dir, cost_model
 
-#: box side at most this fraction of min(L_shear, L_clustering)
-BOX_FRACTION = 0.8
-#: particles at most (alpha = 1 has no instability length)
-N_MAX = 2000
-#: particles at least when the planner shrinks the box for a modest target
-N_MIN_PLAN = 250
-#: replicas at least: the bar of B replicas is itself uncertain by 1/sqrt(2(B - 1)), 27% at 8
-MIN_REPLICAS = 8
-#: replicas at most (beyond, the plan is reported as not reachable in practice)
-MAX_REPLICAS = 1024
-#: replicas of the probe: sigma_1 known to 1/sqrt(2 * 15) = 18%
-PROBE_REPLICAS = 16
 PROBE_SEED = 1_000_003
-S_MAX_OMEGA1 = 40.0
-S_EQUILIBRATE = 3.0
-#: impurity count rule (see dilute_impurity_count)
-MAX_IMPURITY_VOLUME_FRACTION = 0.01
 ENGINES = ("edmd", "lammps")
 _NICE_INTERVALS = (0.1, 0.05, 0.025, 0.02, 0.01, 0.005, 0.002, 0.001)
+
+
+@dataclass(frozen=True)
+class PlanRules:
+    """The planner's fixed choices (the defaults are the documented rules)."""
+
+    #: box side at most this fraction of min(L_shear, L_clustering)
+    box_fraction: float = 0.8
+    #: particles at most (alpha = 1 has no instability length)
+    n_max: int = 2000
+    #: particles at least when the box is shrunk for a modest target
+    n_min: int = 250
+    #: particles of the first probe (at most)
+    probe_n: int = 500
+    #: replicas at least: the bar of B replicas is itself uncertain by 1/sqrt(2(B - 1)),
+    #: 27% at 8
+    min_replicas: int = 8
+    #: replicas at most (beyond, the target counts as not reachable)
+    max_replicas: int = 1024
+    #: replicas of the probe: sigma_1 known to 1/sqrt(2 * 15) = 18%
+    probe_replicas: int = 16
+    #: s_max = s_max_omega1/omega1*: the default window [5/omega1*, s_max/3] is diffusive
+    #: (5 <= 0.7 s_max omega1*/3) from 21.4
+    s_max_omega1: float = 40.0
+    s_equilibrate: float = 3.0
+    #: impurities: the estimated cooling shift of the fluid at most this (half the
+    #: not_dilute threshold of the error budget)
+    max_cooling_shift: float = 0.0025
+
+
+RULES = PlanRules()
 
 
 @dataclass(frozen=True)
@@ -71,8 +92,11 @@ class Probe:
     D_einstein: float
     #: relative standard deviation of D* (Einstein) between replicas, sigma_1
     rel_sd_replica: float
-    #: the probe's own error budget (its systematic terms carry over to the plan)
+    #: the probe's own error budget (concentration and softness carry over to the plan)
     budget: ErrorBudget
+    #: fit-window rule on the probe: (late - early half)/D* and its one-sigma block error
+    drift: float
+    drift_err: float
     fit_range: list[float]
     cpu_s: float
     seed: int
@@ -115,19 +139,19 @@ class Plan:
 
 
 # ------------------------------------------------------------------------ rules
-def particles_for(dim: int, eta: float, alpha: float, n_max: int = N_MAX,
+def particles_for(dim: int, eta: float, alpha: float, rules: PlanRules = RULES,
                   size_ratio: float = 1.0) -> tuple[int, bool]:
-    """(N, stable): the largest N <= n_max whose box side stays below BOX_FRACTION of the
+    """(N, stable): the largest N <= n_max whose box side stays below box_fraction of the
     smaller HCS instability length, and never below the validator's smallest box;
     ``stable`` is False when even that smallest box exceeds the instability length."""
     from granlmp.theory import instability_lengths
 
     lengths = instability_lengths(dim, eta, alpha)
     lc = min(lengths.get("shear", math.inf), lengths.get("clustering", math.inf))
-    n = n_max
+    n = rules.n_max
     nd = number_density(dim, eta)
     if math.isfinite(lc):
-        n = min(n, int(nd * (BOX_FRACTION * lc) ** dim))
+        n = min(n, int(nd * (rules.box_fraction * lc) ** dim))
     big = max(1.0, size_ratio)
     n_box = math.ceil(nd * (MIN_BOX_DIAMETERS * big) ** dim)
     return max(n, n_box), (MIN_BOX_DIAMETERS * big) < lc
@@ -142,10 +166,25 @@ def sample_interval_for(omega1: float) -> float:
     return _NICE_INTERVALS[-1]
 
 
-def dilute_impurity_count(n_particles: int, size_ratio: float, dim: int) -> int:
-    """Impurities whose volume is at most MAX_IMPURITY_VOLUME_FRACTION of the fluid's:
-    count (sigma0/sigma)^d <= 0.01 N, at least 1 (the tracer limit of the theory)."""
-    return max(1, int(MAX_IMPURITY_VOLUME_FRACTION * n_particles / size_ratio**dim))
+def dilute_impurity_count(scene: Scene, rules: PlanRules = RULES) -> int:
+    """The most impurities (at least 1, at most n_particles/10) whose estimated shift of
+    the fluid's cooling rate (granlmp.theory.mixture.cooling_shift, the HCS of the
+    binary mixture) stays within ``max_cooling_shift``."""
+    from granlmp.theory.mixture import cooling_shift
+
+    def ok(k: int) -> bool:
+        c = cooling_shift(scene.dim, scene.packing_fraction, scene.alpha, scene.n_particles,
+                          k, scene.mass_ratio, scene.size_ratio, scene.alpha0,
+                          scene.alpha00)
+        return abs(c.shift) <= rules.max_cooling_shift
+
+    lo, hi = 1, max(1, scene.n_particles // 10)
+    if ok(hi):
+        return hi
+    while hi - lo > 1:  # the shift grows with the count: bisect
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
 
 
 def _check_args(target_error: float, engine: str) -> None:
@@ -158,7 +197,8 @@ def _check_args(target_error: float, engine: str) -> None:
 
 
 def base_scene(dim: int, packing_fraction: float, alpha: float, alpha0: float | None = None,
-               mass_ratio: float = 1.0, size_ratio: float = 1.0) -> tuple[Scene, bool, list[str]]:
+               mass_ratio: float = 1.0, size_ratio: float = 1.0,
+               rules: PlanRules = RULES) -> tuple[Scene, bool, list[str]]:
     """The planned Scene before the replica count: N, s_max, sample_interval, impurities
     from the rules above (validated; a bad parameter raises SceneError naming it)."""
     from granlmp.theory import omega1_star
@@ -174,21 +214,22 @@ def base_scene(dim: int, packing_fraction: float, alpha: float, alpha0: float | 
            "alpha": alpha, "tracers": tr}
     Scene.from_dict(raw, warn=False)
     notes = []
-    n, stable = particles_for(dim, packing_fraction, alpha, size_ratio=size_ratio)
+    n, stable = particles_for(dim, packing_fraction, alpha, rules, size_ratio)
     if not stable:
         notes.append("no box of at least 5 diameters stays below the HCS instability "
                      "length: the cooling state will not stay homogeneous")
     w1 = float(omega1_star(dim, packing_fraction, alpha, alpha0, mass_ratio, size_ratio))
     dt = sample_interval_for(w1)
-    s_max = max(1.0, math.ceil(S_MAX_OMEGA1 / w1 / 0.5) * 0.5)
-    if impurity:
-        tr["count"] = dilute_impurity_count(n, size_ratio, dim)
-    scene = Scene.from_dict({**raw, "n_particles": n, "s_equilibrate": S_EQUILIBRATE,
+    s_max = max(1.0, math.ceil(rules.s_max_omega1 / w1 / 0.5) * 0.5)
+    scene = Scene.from_dict({**raw, "n_particles": n, "s_equilibrate": rules.s_equilibrate,
                              "s_max": s_max, "sample_interval": dt, "n_replicas": 1,
                              "tracers": tr}, warn=False)
-    notes.append(f"N = {n}: box {scene.box_length:.3g} sigma, at most {BOX_FRACTION} of "
-                 f"the instability lengths and {N_MAX} particles; s_max = {s_max:g} = "
-                 f"{S_MAX_OMEGA1:g}/omega1* (omega1* = {w1:.3g}), sample_interval {dt:g}")
+    if impurity:
+        scene = scene.replace(**{"tracers.count": dilute_impurity_count(scene, rules)})
+    notes.append(f"N = {n}: box {scene.box_length:.3g} sigma, at most {rules.box_fraction} "
+                 f"of the instability lengths and {rules.n_max} particles; s_max = "
+                 f"{s_max:g} = {rules.s_max_omega1:g}/omega1* (omega1* = {w1:.3g}), "
+                 f"sample_interval {dt:g}")
     return scene, stable, notes
 
 
@@ -211,20 +252,30 @@ def _probe_key(scene: Scene) -> str:
 def _budget_from_dict(d: dict[str, Any]) -> ErrorBudget:
     from granlmp.analysis.budget import COMPONENTS
 
+    def pair(v: Any) -> tuple[float, float] | None:
+        return None if v is None else (float(v[0]), float(v[1]))
+
     return ErrorBudget(**{c: d.get(c) for c in COMPONENTS},
                        statistical_uncertainty=d.get("statistical_uncertainty"),
-                       notes=dict(d.get("notes") or {}))
+                       notes=dict(d.get("notes") or {}), window_s=pair(d.get("window_s")),
+                       window_collisions=pair(d.get("window_collisions")),
+                       flags=tuple(d.get("flags") or ()))
 
 
-def probe_budget(trajs: list[Any], results: Any, engine: str) -> ErrorBudget:
-    """The error budget of the probe's combined run (its systematic terms carry over)."""
-    notes = {"fit_window": "not assessed by the probe",
-             "finite_size": "not assessed; the box is kept below the instability lengths"}
-    stat = results.D_einstein_err / results.D_einstein
-    return ErrorBudget(statistical=stat, notes=notes)
+def _drift(analysis: Any) -> tuple[float, float]:
+    """The fit-window rule's late-minus-early drift of the probe, relative, with its error
+    (0, 0 when a half of the window is too short)."""
+    from granlmp.analysis.budget import window_drift
+
+    r = analysis.results
+    wd = window_drift(r.s, r.msd, analysis.block_msd, (r.fit_range[0], r.fit_range[1]),
+                      "einstein", analysis.trajectories[0].scene.dim)
+    if wd is None:
+        return 0.0, 0.0
+    return wd.delta / r.D_einstein, wd.delta_err / abs(r.D_einstein)
 
 
-def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = PROBE_REPLICAS,
+def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_replicas,
               use_cache: bool = True) -> Probe:
     """``n_replicas`` event-driven replicas of ``scene`` (seed PROBE_SEED), analysed as the
     planned run will be; cached by Scene and code version in the planner's cache."""
@@ -248,12 +299,17 @@ def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = PROBE_REPLIC
             return Probe(**d)
     c0 = time.process_time()
     trajs = [run_engine("edmd", sc, replica=k) for k in range(n_replicas)]
-    res = DiffusionAnalysis(trajs).run().results
+    from granlmp.analysis.budget import error_budget
+
+    analysis = DiffusionAnalysis(trajs).run()
+    res = analysis.results
     if res.D_einstein is None or not res.D_einstein > 0 or res.D_einstein_err is None:
         raise RuntimeError(f"plan: the probe at {scene.to_dict()} gave no D*")
+    drift, drift_err = _drift(analysis)
     sd1 = res.D_einstein_err * math.sqrt(n_replicas) / _student(n_replicas) / res.D_einstein
     probe = Probe(n_replicas=n_replicas, D_einstein=float(res.D_einstein),
-                  rel_sd_replica=float(sd1), budget=probe_budget(trajs, res, engine),
+                  rel_sd_replica=float(sd1), budget=error_budget(analysis, sc, engine),
+                  drift=float(drift), drift_err=float(drift_err),
                   fit_range=[float(x) for x in res.fit_range or []],
                   cpu_s=time.process_time() - c0, seed=PROBE_SEED)
     if use_cache:
@@ -269,27 +325,63 @@ def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = PROBE_REPLIC
 
 
 # ------------------------------------------------------------------------- plan
-def replicas_for(rel_sd_replica: float, stat_target: float) -> int:
-    """The smallest B >= MIN_REPLICAS with t_B sigma_1 / sqrt(B) <= stat_target (at most
-    MAX_REPLICAS)."""
-    b = MIN_REPLICAS
-    while b < MAX_REPLICAS and _student(b) * rel_sd_replica / math.sqrt(b) > stat_target:
-        # jump close to the answer, then step (t_B is within 1% of 1 beyond B = 30)
-        b = max(b + 1, int((rel_sd_replica / stat_target) ** 2 * 0.98))
-    return min(b, MAX_REPLICAS)
+def predicted_fit_window(probe: Probe, b: int) -> float:
+    """What the fit-window rule (late minus early half, counted when resolved at 2 sigma)
+    will report for B replicas: the probe's drift, whose block error shrinks as
+    sqrt(R_probe/B); 0 while it stays unresolved."""
+    from granlmp.analysis.budget import DRIFT_LEVEL
+
+    if probe.drift_err <= 0.0:
+        return 0.0
+    sd_b = probe.drift_err / _student(probe.n_replicas) * math.sqrt(probe.n_replicas / b)
+    from scipy import stats
+
+    t_lim = float(stats.t.ppf(0.5 + DRIFT_LEVEL / 2, max(b - 1, 1)))
+    return abs(probe.drift) if abs(probe.drift) > t_lim * sd_b else 0.0
 
 
-def _systematic(budget: ErrorBudget, engine: str) -> dict[str, float | None]:
-    """The probe's systematic components that carry over to the planned run."""
-    out = {"fit_window": budget.fit_window, "finite_size": budget.finite_size,
-           "concentration": budget.concentration}
-    out["softness"] = budget.softness if engine == "lammps" else None
-    return out
+def predicted_budget(probe: Probe, b: int, engine: str) -> ErrorBudget:
+    """The error budget of B replicas of the probed Scene."""
+    pb = probe.budget
+    notes = dict(pb.notes)
+    notes["statistical"] = (f"{b} replicas x sigma_1 = {probe.rel_sd_replica:.3g} per "
+                            f"replica (probe of {probe.n_replicas} replicas), Student-t")
+    notes["fit_window"] = (f"probe drift {probe.drift:+.2%} ± {probe.drift_err:.2%}, "
+                           "counted when resolved at 2 sigma with this many replicas")
+    return ErrorBudget(statistical=_student(b) * probe.rel_sd_replica / math.sqrt(b),
+                       statistical_uncertainty=1 / math.sqrt(2 * (b - 1)),
+                       fit_window=predicted_fit_window(probe, b), finite_size=pb.finite_size,
+                       concentration=pb.concentration,
+                       softness=pb.softness if engine == "lammps" else None, notes=notes,
+                       window_s=pb.window_s, window_collisions=pb.window_collisions)
+
+
+def replicas_for(probe: Probe, target: float, engine: str,
+                 rules: PlanRules = RULES) -> int | None:
+    """The smallest B >= min_replicas whose predicted total is at most ``target`` (None
+    when no B <= max_replicas reaches it)."""
+    b = rules.min_replicas
+    while b <= rules.max_replicas:
+        tot = predicted_budget(probe, b, engine).total
+        if tot is not None and tot <= target:
+            return b
+        # jump close to the statistical answer, then step (t_B ~ 1 beyond B = 30)
+        b = max(b + 1, int((probe.rel_sd_replica / target) ** 2 * 0.98))
+    return None
+
+
+def systematic_floor(probe: Probe, engine: str) -> float:
+    """The total error of infinitely many replicas: the drift (then always resolved),
+    concentration and softness in quadrature."""
+    pb = probe.budget
+    terms = [probe.drift, pb.concentration, pb.finite_size,
+             pb.softness if engine == "lammps" else None]
+    return math.sqrt(sum(v * v for v in terms if v is not None))
 
 
 def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None = None,
          mass_ratio: float = 1.0, size_ratio: float = 1.0, *, target_error: float,
-         engine: str = "edmd", use_cache: bool = True) -> Plan:
+         engine: str = "edmd", rules: PlanRules = RULES, use_cache: bool = True) -> Plan:
     """The cheapest run whose predicted total error on D* (Einstein) is at most
     ``target_error`` (relative, one sigma), with its predicted CPU per engine.
 
@@ -297,67 +389,82 @@ def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None =
     """
     _check_args(target_error, engine)
     scene, stable, notes = base_scene(dim, packing_fraction, alpha, alpha0, mass_ratio,
-                                      size_ratio)
-    probe = run_probe(scene, engine, use_cache=use_cache)
-    sys_terms = _systematic(probe.budget, engine)
-    floor = math.sqrt(sum(v * v for v in sys_terms.values() if v is not None))
-    reachable = stable and floor < target_error
-    if floor < target_error:
-        stat_target = math.sqrt(target_error**2 - floor**2)
-    else:  # below the floor: plan for the floor plus half of it in statistics
-        stat_target = max(0.5 * floor, 1e-6)
-        notes.append(f"target {target_error:g} is below the systematic floor {floor:.3g} "
-                     f"({_dominant(sys_terms)}); planned for a total of "
-                     f"{math.hypot(floor, stat_target):.3g}")
-    b = replicas_for(probe.rel_sd_replica, stat_target)
-    n_less = _fewer_particles(scene, probe.rel_sd_replica, b, stat_target)
-    if n_less is not None:  # MIN_REPLICAS of a smaller box suffice: cheaper
-        scene = scene.replace(n_particles=n_less, **_impurities(scene, n_less))
-        probe = run_probe(scene, engine, use_cache=use_cache)
-        b = replicas_for(probe.rel_sd_replica, stat_target)
-        notes.append(f"N lowered to {n_less}: {MIN_REPLICAS} replicas of the largest box "
-                     "would beat the target (sigma_1 ~ N^(-1/2), measured)")
-    if b >= MAX_REPLICAS and _student(b) * probe.rel_sd_replica / math.sqrt(b) > stat_target:
-        reachable = False
-        notes.append(f"the statistical target needs more than {MAX_REPLICAS} replicas")
+                                      size_ratio, rules)
+    # a first, cheap probe in a box of at most probe_n particles; sigma_1 ~ N^(-1/2)
+    # (measured) carries it to the candidate N, which the final probe then measures
+    n_box = scene.n_particles
+    first = _with_particles(scene, min(n_box, rules.probe_n), rules)
+    probe = run_probe(first, engine, rules.probe_replicas, use_cache)
+    goal = _goal(target_error, systematic_floor(probe, engine))
+    scaled = _scaled(probe, first.n_particles, n_box)
+    b0 = replicas_for(scaled, goal, engine, rules)
+    n_final = _fewer_particles(scene, scaled, b0, goal, rules) or n_box
+    if n_final < n_box:
+        notes.append(f"N lowered to {n_final}: {rules.min_replicas} replicas of the largest "
+                     "box would beat the target (sigma_1 ~ N^(-1/2), measured)")
+    scene = _with_particles(scene, n_final, rules)
+    if n_final != first.n_particles:
+        probe = run_probe(scene, engine, rules.probe_replicas, use_cache)
+    floor = systematic_floor(probe, engine)
+    goal = _goal(target_error, floor)
+    if goal > target_error:
+        notes.append(f"target {target_error:.3g} is not above the systematic floor "
+                     f"{floor:.3g} (fit-window drift {probe.drift:+.2%}); planned for "
+                     f"{goal:.3g}")
+    b = replicas_for(probe, goal, engine, rules)
+    reachable = stable and floor < target_error and b is not None
+    if b is None:
+        b = rules.max_replicas
+        notes.append(f"the target needs more than {b} replicas")
     scene = scene.replace(n_replicas=b)
-    stat = _student(b) * probe.rel_sd_replica / math.sqrt(b)
-    bnotes = dict(probe.budget.notes)
-    bnotes["statistical"] = (f"{b} replicas x sigma_1 = {probe.rel_sd_replica:.3g} per "
-                             f"replica (probe of {probe.n_replicas} replicas)")
-    budget = ErrorBudget(statistical=stat, statistical_uncertainty=1 / math.sqrt(2 * (b - 1)),
-                         notes=bnotes, **sys_terms)
+    budget = predicted_budget(probe, b, engine)
     cost, cpu = _costs(scene, notes)
-    best = floor if stable else None
     return Plan(scene=scene, engine=engine, target_error=float(target_error),
-                predicted_rel_error=float(budget.total or stat), error_budget=budget,
+                predicted_rel_error=float(budget.total or 0.0), error_budget=budget,
                 predicted_cpu_s=cpu, cost=cost, reachable=reachable,
-                best_reachable_error=best, probe=probe, notes=notes)
+                best_reachable_error=floor if stable else None, probe=probe, notes=notes)
 
 
-def _fewer_particles(scene: Scene, sd1: float, b: int, stat_target: float) -> int | None:
-    """A smaller N for which MIN_REPLICAS replicas still meet ``stat_target``, from
+def _goal(target: float, floor: float) -> float:
+    """The total to plan for: the target, or below a systematic floor the floor plus half
+    of it in statistics."""
+    return target if floor < target else math.hypot(floor, 0.5 * floor)
+
+
+def _scaled(probe: Probe, n_from: int, n_to: int) -> Probe:
+    """The probe carried to another N by sigma_1 ~ N^(-1/2) (statistical parts only)."""
+    f = math.sqrt(n_from / n_to)
+    return replace(probe, rel_sd_replica=probe.rel_sd_replica * f,
+                   drift_err=probe.drift_err * f)
+
+
+def _with_particles(scene: Scene, n: int, rules: PlanRules) -> Scene:
+    if n == scene.n_particles:
+        return scene
+    scene = scene.replace(n_particles=n)
+    if scene.tracers.kind == "impurity":
+        scene = scene.replace(**{"tracers.count": dilute_impurity_count(scene, rules)})
+    return scene
+
+
+def _fewer_particles(scene: Scene, probe: Probe, b: int | None, goal: float,
+                     rules: PlanRules) -> int | None:
+    """A smaller N for which min_replicas replicas still meet ``goal``, from
     sigma_1 ~ N^(-1/2) with a 20% margin; None when the box is already as small as
-    useful (N_MIN_PLAN, or the validator's smallest box)."""
-    if b > MIN_REPLICAS:
+    useful (n_min, or the validator's smallest box)."""
+    if b is None or b > rules.min_replicas:
+        return None
+    pb = predicted_budget(probe, b, "edmd")
+    rest = goal**2 - ((pb.total or 0.0) ** 2 - (pb.statistical or 0.0) ** 2)  # stat share
+    if rest <= 0:
         return None
     n0 = scene.n_particles
-    need = (_student(b) * sd1 / math.sqrt(b) / stat_target) ** 2 * n0 * 1.2
+    stat = _student(b) * probe.rel_sd_replica / math.sqrt(b)
+    need = stat**2 / rest * n0 * 1.2
     big = max(1.0, scene.size_ratio)
     n_box = math.ceil(scene.number_density * (MIN_BOX_DIAMETERS * big) ** scene.dim)
-    n = max(int(math.ceil(need)), N_MIN_PLAN, n_box)
+    n = max(int(math.ceil(need)), rules.n_min, n_box)
     return n if n < 0.8 * n0 else None
-
-
-def _impurities(scene: Scene, n: int) -> dict[str, Any]:
-    if scene.tracers.kind != "impurity":
-        return {}
-    return {"tracers.count": dilute_impurity_count(n, scene.size_ratio, scene.dim)}
-
-
-def _dominant(terms: dict[str, float | None]) -> str:
-    vals = [(v, k) for k, v in terms.items() if v is not None]
-    return max(vals)[1] if vals else "none"
 
 
 def _costs(scene: Scene, notes: list[str]) -> tuple[dict[str, CostPrediction],

@@ -1,0 +1,73 @@
+"""granlmp plan: predicted error and CPU against an achieved run, and bad arguments."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import pytest
+
+from granlmp.cli import main
+from granlmp.scene import SceneError
+from granlmp.workflow.plan import PlanRules, plan
+from granlmp.workflow.run import run_scene
+
+# 32 probe replicas and 32 planned ones: each bar is known to 1/sqrt(2 * 31) = 13%, so the
+# ratio predicted/achieved of the statistical term has a log-spread of 0.18 and a
+# factor 1.5 (log 0.41) is a 2.3-sigma bound
+RULES = PlanRules(min_replicas=32, probe_replicas=32)
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("GRANLMP_CACHE_DIR", str(tmp_path / "cache"))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("eta, alpha", [(0.1, 0.9), (0.25, 0.7)])
+def test_predicted_error_and_cpu_match_the_run(tmp_path, eta, alpha):
+    p = plan(3, eta, alpha, target_error=0.2, rules=RULES)
+    assert p.scene.n_replicas == 32 and p.probe.seed != p.scene.seed
+    c = time.process_time()
+    res = run_scene(p.scene, "edmd", tmp_path / "run", plots=False, progress=False)
+    cpu_total = time.process_time() - c
+    got = res["error_budget"]
+    pred = p.error_budget
+    assert 1 / 1.5 < got["statistical"] / pred.statistical < 1.5
+    assert 1 / 1.5 < got["total"] / p.predicted_rel_error < 1.5
+    engine = p.cost["edmd"].engine_s
+    assert 0.5 < res["cpu_s"] / engine < 2.0
+    assert 0.5 < cpu_total / p.predicted_cpu_s["edmd"] < 2.0
+
+
+def test_unreachable_target_says_so_and_gives_the_floor():
+    # at packing 0.25, alpha = 0.7 the fit-window drift alone is several percent (probe)
+    p = plan(3, 0.25, 0.7, target_error=0.001, rules=PlanRules(probe_replicas=8))
+    assert not p.reachable
+    assert p.best_reachable_error is not None and p.best_reachable_error > 0.001
+    assert p.predicted_rel_error >= p.best_reachable_error
+    assert any("floor" in n for n in p.notes)
+
+
+@pytest.mark.parametrize("args, field", [
+    (["--target-error", "0"], "target_error"),
+    (["--target-error", "1.5"], "target_error"),
+    (["--target-error", "nan"], "target_error"),
+    (["--target-error", "0.01", "--alpha", "1.5"], "alpha"),
+    (["--target-error", "0.01", "--eta", "0.6"], "packing_fraction"),
+    (["--target-error", "0.01", "--mass-ratio", "0"], "tracers.mass_ratio"),
+    (["--target-error", "0.01", "--alpha0", "-1"], "tracers.alpha0"),
+])
+def test_bad_arguments_exit_2_naming_the_field(args, field, capsys):
+    base = ["plan", "--dim", "3", "--eta", "0.1", "--alpha", "0.9"]
+    # later options override the base ones (argparse keeps the last)
+    assert main(base + args) == 2
+    err = capsys.readouterr().err
+    assert field in err and "Traceback" not in err
+
+
+def test_bad_engine_and_target_raise_scene_error():
+    with pytest.raises(SceneError, match="engine"):
+        plan(3, 0.1, 0.9, target_error=0.01, engine="gromacs")
+    with pytest.raises(SceneError, match="target_error"):
+        plan(3, 0.1, 0.9, target_error=math.inf)
