@@ -1,16 +1,16 @@
 """``granlmp demo``: the default study and a Markdown report a physicist can read.
 
 Self-diffusion in 3D at two packing fractions and alpha in {1, 0.9, 0.7, 0.5}, with
-both engines. Each state gets a box below the predicted shear-instability length
-(so that the HCS stays homogeneous and D* means what the theory means), capped at
-``N_MAX`` particles to keep the whole study within minutes on two cores, and never
-below the smallest box the Scene validator allows (where that is still above the
-instability length, the homogeneity monitor says so in the report).
+both engines. Every state is planned by :func:`granlmp.workflow.plan.plan` (box below
+0.8 of the HCS instability lengths, replicas for the target error, s_max from omega1*)
+at the smallest error of ``TARGETS`` whose predicted CPU (both engines, all states) fits
+``CPU_BUDGET_S``, i.e. the demo's ten minutes on two cores; where a state's systematic
+floor (the fit-window drift) is above that error, the plan says so and the report shows
+it. The report gives every state's predicted and achieved error budget and CPU.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 from typing import Any
@@ -19,73 +19,108 @@ import tomli_w
 
 from granlmp import __version__
 from granlmp.io import atomic_write_text
-from granlmp.scene import MIN_BOX_DIAMETERS
-from granlmp.theory import number_density
+from granlmp.workflow.plan import Plan, PlanRules, plan
 from granlmp.workflow.report import pm
-from granlmp.workflow.sweep import run_sweep
+from granlmp.workflow.sweep import point_name, run_sweep
 
-N_MAX = 600
-BOX_FRACTION = 0.8  # box side as a fraction of the shear-instability length
-
-
-def particles_for(dim: int, eta: float, alpha: float, n_max: int = N_MAX) -> int:
-    """The largest N <= n_max whose box stays below BOX_FRACTION of L_shear."""
-    from granlmp.theory import instability_lengths
-
-    n = n_max
-    try:
-        lc = instability_lengths(dim, eta, alpha).get("shear", math.inf)
-    except Exception:  # noqa: BLE001 - without a length, keep the cap
-        lc = math.inf
-    if math.isfinite(lc):
-        n_lc = int(number_density(dim, eta) * (BOX_FRACTION * lc) ** dim)
-        n = min(n, n_lc)
-    # never below the validator's smallest box (MIN_BOX_DIAMETERS wide)
-    n_box = math.ceil(number_density(dim, eta) * MIN_BOX_DIAMETERS**dim)
-    return max(n, n_box)
+#: relative errors on D* tried in order; the first whose plans fit the CPU budget is used
+TARGETS = (0.02, 0.03, 0.05, 0.1)
+#: predicted CPU seconds of all runs (both engines): 10 minutes on 2 cores, less a
+#: quarter for the probes, the plots and the load of a shared machine
+CPU_BUDGET_S = 900.0
+#: the quick study (CI): two states, small boxes, 2 replicas, a short window
+QUICK_TARGET = 0.2
+QUICK_RULES = PlanRules(n_max=200, n_min=100, probe_n=200, min_replicas=2, probe_replicas=4,
+                        s_max_omega1=25.0, s_equilibrate=1.0)
 
 
-def demo_spec(quick: bool, engines: list[str]) -> dict[str, Any]:
+def demo_states(quick: bool) -> list[tuple[float, float]]:
+    """(packing fraction, alpha) of every state of the study."""
     if quick:
-        etas, alphas = [0.1], [1.0, 0.7]
-        base = {"s_equilibrate": 1.0, "s_max": 4.0, "n_replicas": 1,
-                "lammps": {"tc_over_tau": 5e-3}}
-    else:
-        etas, alphas = [0.1, 0.25], [1.0, 0.9, 0.7, 0.5]
-        # four replicas: independent blocks for the error bars (small boxes near L_shear
-        # correlate the tracers of one replica)
-        base = {"s_equilibrate": 3.0, "s_max": 10.0, "n_replicas": 4}
-    points = []
-    for eta in etas:
-        for a in alphas:
-            n = particles_for(3, eta, a, n_max=200 if quick else N_MAX)
-            points.append({"packing_fraction": eta, "alpha": a, "n_particles": n})
-    return {"engines": engines, "base": base, "points": points}
+        return [(0.1, 1.0), (0.1, 0.7)]
+    return [(eta, a) for eta in (0.1, 0.25) for a in (1.0, 0.9, 0.7, 0.5)]
+
+
+def plan_demo(quick: bool, engines: list[str]) -> tuple[float, list[Plan]]:
+    """(target, plans): every state planned at the smallest target of TARGETS whose total
+    predicted CPU over ``engines`` is within CPU_BUDGET_S (the last target otherwise)."""
+    states = demo_states(quick)
+    if quick:
+        return QUICK_TARGET, [plan(3, eta, a, target_error=QUICK_TARGET, rules=QUICK_RULES)
+                              for eta, a in states]
+    plans: list[Plan] = []
+    for target in TARGETS:
+        plans = [plan(3, eta, a, target_error=target) for eta, a in states]
+        cpu = sum(p.predicted_cpu_s.get(e, 0.0) for p in plans for e in engines)
+        if cpu <= CPU_BUDGET_S:
+            break
+    return target, plans
+
+
+def _point(p: Plan, quick: bool) -> dict[str, Any]:
+    sc = p.scene
+    pt = {"packing_fraction": sc.packing_fraction, "alpha": sc.alpha,
+          "n_particles": sc.n_particles, "n_replicas": sc.n_replicas, "s_max": sc.s_max,
+          "sample_interval": sc.sample_interval, "s_equilibrate": sc.s_equilibrate}
+    if quick:  # a softer LAMMPS contact: the smoke test needs no 1% softness bias
+        pt["lammps.tc_over_tau"] = 5e-3
+    return pt
 
 
 def run_demo(out: Path, quick: bool = False, engines: list[str] | None = None,
              workers: int | None = None, force: bool = False, progress: bool = True) -> Path:
-    """Run the default study (resumable) and write ``out/report.md``."""
+    """Plan every state, run the study (resumable) and write ``out/report.md``."""
     engines = engines or ["edmd", "lammps"]
-    spec = demo_spec(quick, engines)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
-    first = spec["points"][0]
-    sweep = {"engines": engines,
-             "base": {"dim": 3, "sample_interval": 0.02, **first, **spec["base"]},
-             "points": spec["points"]}
+    target, plans = plan_demo(quick, engines)
+    points = [_point(p, quick) for p in plans]
+    base = {k: v for k, v in points[0].items() if "." not in k}
+    sweep = {"engines": engines, "base": {"dim": 3, **base}, "points": points}
     spec_path = out / "demo_sweep.toml"
     atomic_write_text(spec_path, tomli_w.dumps(sweep))
     rows, text = run_sweep(spec_path, out=out / "runs", workers=workers, force=force,
                            progress=progress)
     report = out / "report.md"
     table = "\n".join(line for line in text.splitlines() if line.startswith("|"))
-    atomic_write_text(report, _report(rows, table, engines, time.time() - t0, quick))
+    budget = _budget_table(plans, rows, engines, points)
+    atomic_write_text(report, _report(rows, table, budget, target, engines,
+                                      time.time() - t0, quick))
     return report
 
 
-def _report(rows: list[dict[str, Any]], table: str, engines: list[str], wall: float,
-            quick: bool) -> str:
+def _pct(v: Any) -> str:
+    return "-" if v is None else f"{100 * v:.2g}%"
+
+
+def _budget_table(plans: list[Plan], rows: list[dict[str, Any]], engines: list[str],
+                  points: list[dict[str, Any]]) -> str:
+    """Per state: the plan, its predicted budget and CPU, and the achieved ones."""
+    by = {(r["engine"], point_name(r["point"])): r for r in rows if "error" not in r}
+    head = ["packing", "alpha", "N", "replicas", "s_max", "predicted", "floor"]
+    for e in engines:
+        head += [f"{e} achieved", f"{e} statistical", f"{e} fit window", f"{e} dominant",
+                 f"{e} engine CPU s predicted / measured"]
+    lines = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    for p, pt in zip(plans, points, strict=True):
+        sc = p.scene
+        cells = [f"{sc.packing_fraction:g}", f"{sc.alpha:g}", str(sc.n_particles),
+                 str(sc.n_replicas), f"{sc.s_max:g}", _pct(p.predicted_rel_error),
+                 _pct(p.best_reachable_error) + ("" if p.reachable else " (above target)")]
+        for e in engines:
+            r = by.get((e, point_name(pt)))
+            b = (r or {}).get("error_budget") or {}
+            c = p.cost.get(e)
+            cpu = ("-" if c is None else f"{c.engine_s:.3g}") + " / " + (
+                f"{r['cpu_s']:.3g}" if r else "-")
+            cells += [_pct(b.get("total")), _pct(b.get("statistical")),
+                      _pct(b.get("fit_window")), str(b.get("dominant") or "-"), cpu]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def _report(rows: list[dict[str, Any]], table: str, budget: str, target: float,
+            engines: list[str], wall: float, quick: bool) -> str:
     ok = [r for r in rows if "error" not in r]
     lines = [
         "# granlmp demo: self-diffusion in a freely cooling granular gas (d = 3)",
@@ -100,11 +135,28 @@ def _report(rows: list[dict[str, Any]], table: str, engines: list[str], wall: fl
         "MSD*(s) (Eq. 3.13) and the Green-Kubo D*(s) (Eq. 3.20) averaged over the same "
         "window; the theory is "
         "the first-cumulant / first-Sonine result Eq. 5.1, with the second Sonine correction "
-        "beside it. Error bars: one standard error from independent tracer blocks.",
+        "beside it. Error bars: one standard error from independent replicas.",
+        "",
+        f"Every state is planned (`granlmp plan`) for a relative error of {100 * target:.2g}% "
+        "on D*" + (" (quick study: a smoke test, not a measurement)" if quick else
+                   f", the smallest of {', '.join(f'{100 * t:.2g}%' for t in TARGETS)} whose "
+                   f"predicted CPU fits {CPU_BUDGET_S:.0f} s for both engines") + ". "
+        "The box stays below 0.8 of the HCS instability lengths; a short event-driven probe "
+        "at each state measures the spread of D* between replicas and the drift of D* "
+        "across the fit window, and the replicas follow from them.",
         "",
         "## Results",
         "",
         table,
+        "",
+        "## Error budget per state",
+        "",
+        "Predicted (the plan) against achieved (the run's error budget, relative one sigma "
+        "on the Einstein D*); 'floor' is the error more replicas cannot reduce (the "
+        "fit-window drift measured by the probe), marked where it is above the target; "
+        "'dominant' names the largest component. The finite-size term is not assessed.",
+        "",
+        budget,
         "",
         "![D*/D*_theory](runs/D_over_theory.png)",
         "",
