@@ -6,13 +6,8 @@ from collections import defaultdict
 from pathlib import Path
 from typing import Any
 
-<<<<<<< HEAD
 from granlmp.workflow.points import point_name
-from granlmp.workflow.report import pm, ratio
-=======
 from granlmp.workflow.report import budget_summary, pm, ratio
-from granlmp.workflow.sweep import point_name
->>>>>>> budget
 
 
 def sweep_table(rows: list[dict[str, Any]]) -> str:

@@ -1,0 +1,504 @@
+"""``granlmp plan``: the cheapest run whose predicted error budget on D* is at most a target.
+
+The planner fixes what the physics fixes and measures what it cannot predict (the
+numbers are the defaults of :class:`PlanRules`):
+
+* N: the largest box at most 0.8 of the smaller of the HCS shear and clustering
+  instability lengths (:func:`granlmp.theory.instability_lengths`), at most 2000
+  particles and never below the validator's smallest box (:func:`particles_for`); lowered
+  (not below 250) when 8 replicas of that box would beat the target;
+* ``sample_interval`` resolves the initial decay of C_vv* (at most 0.1/omega1*, Eq. 4.6),
+  ``s_max`` = 40/omega1*, so that the default fit window [5/omega1*, s_max/3] is
+  diffusive; ``s_equilibrate`` = 3;
+* impurities (when m0/m, sigma0/sigma or alpha0 differ from the fluid): as many as keep
+  the estimated cooling shift of the fluid within half the ``not_dilute`` threshold
+  (:func:`dilute_impurity_count`);
+* a probe: 16 event-driven replicas of that Scene (other seeds than the planned run)
+  give the relative spread of D* between replicas, sigma_1, the fit-window drift (the
+  error budget's late-minus-early rule) and the concentration term. sigma_1 ~ N^(-1/2)
+  (measured) carries a first probe of at most 500 particles to the candidate N; the
+  chosen N is probed again. The statistical term of B replicas is t_B sigma_1/sqrt(B) (t_B
+  the Student factor the analysis applies); the drift counts once B replicas resolve it
+  at 2 sigma. B is the smallest number >= 8 that keeps the total (quadrature) at most
+  the target;
+* CPU from :mod:`granlmp.workflow.cost_model` (calibrated on this machine, cached).
+
+Where the target is not above the systematic floor (the drift and concentration terms,
+which more replicas do not reduce), or no stable box exists, the plan says so
+(``reachable = False``), gives the best reachable error and plans for the floor plus half
+of it in statistics. Measurements behind the rules: docs/error-budget.md, "Planning a run".
+
+Example
+-------
+>>> p = plan(3, 0.1, 0.9, target_error=0.03)                 # doctest: +SKIP
+>>> p.scene.n_particles, p.scene.n_replicas, round(p.predicted_rel_error, 3)  # doctest: +SKIP
+(2000, 8, 0.012)
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+from granlmp.analysis.budget import ErrorBudget
+from granlmp.scene import MIN_BOX_DIAMETERS, Scene, SceneError
+from granlmp.theory import number_density
+from granlmp.workflow.cost_model import CostPrediction, cache_dir, cost_model
+
+PROBE_SEED = 1_000_003
+ENGINES = ("edmd", "lammps")
+_NICE_INTERVALS = (0.1, 0.05, 0.025, 0.02, 0.01, 0.005, 0.002, 0.001)
+
+
+@dataclass(frozen=True)
+class PlanRules:
+    """The planner's fixed choices (the defaults are the documented rules)."""
+
+    #: box side at most this fraction of min(L_shear, L_clustering)
+    box_fraction: float = 0.8
+    #: particles at most (alpha = 1 has no instability length)
+    n_max: int = 2000
+    #: particles at least when the box is shrunk for a modest target
+    n_min: int = 250
+    #: particles of the first probe (at most)
+    probe_n: int = 500
+    #: replicas at least: the bar of B replicas is itself uncertain by 1/sqrt(2(B - 1)),
+    #: 27% at 8
+    min_replicas: int = 8
+    #: replicas at most (beyond, the target counts as not reachable)
+    max_replicas: int = 1024
+    #: replicas of the probe: sigma_1 known to 1/sqrt(2 * 15) = 18%
+    probe_replicas: int = 16
+    #: s_max = s_max_omega1/omega1*: the default window [5/omega1*, s_max/3] is diffusive
+    #: (5 <= 0.7 s_max omega1*/3) from 21.4
+    s_max_omega1: float = 40.0
+    s_equilibrate: float = 3.0
+    #: impurities: the estimated cooling shift of the fluid at most this (half the
+    #: not_dilute threshold of the error budget)
+    max_cooling_shift: float = 0.0025
+
+
+RULES = PlanRules()
+
+
+@dataclass(frozen=True)
+class Probe:
+    """What the probe run at the planned state measured."""
+
+    n_replicas: int
+    D_einstein: float
+    #: relative standard deviation of D* (Einstein) between replicas, sigma_1
+    rel_sd_replica: float
+    #: the probe's own error budget (concentration and softness carry over to the plan)
+    budget: ErrorBudget
+    #: fit-window rule on the probe: (late - early half)/D* and its one-sigma block error
+    drift: float
+    drift_err: float
+    fit_range: list[float]
+    cpu_s: float
+    seed: int
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A planned Scene with its predicted error budget and CPU cost per engine."""
+
+    scene: Scene
+    engine: str
+    target_error: float
+    predicted_rel_error: float
+    error_budget: ErrorBudget
+    #: predicted CPU seconds (engine + analysis) of the whole run, per engine
+    predicted_cpu_s: dict[str, float]
+    cost: dict[str, CostPrediction]
+    reachable: bool
+    #: the smallest total error this state allows (the systematic floor), None if unstable
+    best_reachable_error: float | None
+    probe: Probe | None
+    notes: list[str] = field(default_factory=list)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON form; keys ``scene``, ``predicted_cpu_s``, ``predicted_rel_error``,
+        ``error_budget`` and the rest of the plan."""
+        return {
+            "scene": self.scene.to_dict(), "engine": self.engine,
+            "target_error": self.target_error,
+            "predicted_rel_error": self.predicted_rel_error,
+            "error_budget": self.error_budget.to_dict(),
+            "predicted_cpu_s": dict(self.predicted_cpu_s),
+            "cost": {k: {**asdict(v), "total_s": v.total_s} for k, v in self.cost.items()},
+            "reachable": self.reachable, "best_reachable_error": self.best_reachable_error,
+            "probe": None if self.probe is None else {
+                **{k: v for k, v in asdict(self.probe).items() if k != "budget"},
+                "budget": self.probe.budget.to_dict()},
+            "notes": list(self.notes),
+        }
+
+
+# ------------------------------------------------------------------------ rules
+def particles_for(dim: int, eta: float, alpha: float, rules: PlanRules = RULES,
+                  size_ratio: float = 1.0) -> tuple[int, bool]:
+    """(N, stable): the largest N <= n_max whose box side stays below box_fraction of the
+    smaller HCS instability length, and never below the validator's smallest box;
+    ``stable`` is False when even that smallest box exceeds the instability length."""
+    from granlmp.theory import instability_lengths
+
+    lengths = instability_lengths(dim, eta, alpha)
+    lc = min(lengths.get("shear", math.inf), lengths.get("clustering", math.inf))
+    n = rules.n_max
+    nd = number_density(dim, eta)
+    if math.isfinite(lc):
+        n = min(n, int(nd * (rules.box_fraction * lc) ** dim))
+    big = max(1.0, size_ratio)
+    n_box = math.ceil(nd * (MIN_BOX_DIAMETERS * big) ** dim)
+    return max(n, n_box), (MIN_BOX_DIAMETERS * big) < lc
+
+
+def sample_interval_for(omega1: float) -> float:
+    """The largest of 0.1, 0.05, 0.025, ... at most 0.1/omega1* (C_vv* resolved: the
+    trapezoidal Green-Kubo integral is then exact to ~0.1%)."""
+    for dt in _NICE_INTERVALS:
+        if dt <= 0.1 / omega1:
+            return dt
+    return _NICE_INTERVALS[-1]
+
+
+def dilute_impurity_count(scene: Scene, rules: PlanRules = RULES) -> int:
+    """The most impurities (at least 1, at most n_particles/10) whose estimated shift of
+    the fluid's cooling rate (granlmp.theory.mixture.cooling_shift, the HCS of the
+    binary mixture) stays within ``max_cooling_shift``."""
+    from granlmp.theory.mixture import cooling_shift
+
+    def ok(k: int) -> bool:
+        c = cooling_shift(scene.dim, scene.packing_fraction, scene.alpha, scene.n_particles,
+                          k, scene.mass_ratio, scene.size_ratio, scene.alpha0,
+                          scene.alpha00)
+        return abs(c.shift) <= rules.max_cooling_shift
+
+    lo, hi = 1, max(1, scene.n_particles // 10)
+    if ok(hi):
+        return hi
+    while hi - lo > 1:  # the shift grows with the count: bisect
+        mid = (lo + hi) // 2
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def _check_args(target_error: float, engine: str) -> None:
+    if isinstance(target_error, bool) or not isinstance(target_error, (int, float)) \
+            or not math.isfinite(target_error) or not 0.0 < target_error < 1.0:
+        raise SceneError("target_error", f"must be a relative error in (0, 1), got "
+                         f"{target_error!r}")
+    if engine not in ENGINES:
+        raise SceneError("engine", f"must be one of {ENGINES}, got {engine!r}")
+
+
+def base_scene(dim: int, packing_fraction: float, alpha: float, alpha0: float | None = None,
+               mass_ratio: float = 1.0, size_ratio: float = 1.0,
+               rules: PlanRules = RULES) -> tuple[Scene, bool, list[str]]:
+    """The planned Scene before the replica count: N, s_max, sample_interval, impurities
+    from the rules above (validated; a bad parameter raises SceneError naming it)."""
+    from granlmp.theory import omega1_star
+
+    impurity = mass_ratio != 1.0 or size_ratio != 1.0 or (alpha0 is not None
+                                                          and alpha0 != alpha)
+    tr: dict[str, Any] = {"kind": "impurity", "mass_ratio": mass_ratio,
+                          "size_ratio": size_ratio} if impurity else {"kind": "self"}
+    if impurity and alpha0 is not None:
+        tr["alpha0"] = alpha0
+    # validate the physics first (messages name the field) with a box that surely fits
+    raw = {"dim": dim, "n_particles": 10**6, "packing_fraction": packing_fraction,
+           "alpha": alpha, "tracers": tr}
+    Scene.from_dict(raw, warn=False)
+    notes = []
+    n, stable = particles_for(dim, packing_fraction, alpha, rules, size_ratio)
+    if not stable:
+        notes.append("no box of at least 5 diameters stays below the HCS instability "
+                     "length: the cooling state will not stay homogeneous")
+    w1 = float(omega1_star(dim, packing_fraction, alpha, alpha0, mass_ratio, size_ratio))
+    dt = sample_interval_for(w1)
+    s_max = max(1.0, math.ceil(rules.s_max_omega1 / w1 / 0.5) * 0.5)
+    scene = Scene.from_dict({**raw, "n_particles": n, "s_equilibrate": rules.s_equilibrate,
+                             "s_max": s_max, "sample_interval": dt, "n_replicas": 1,
+                             "tracers": tr}, warn=False)
+    if impurity:
+        scene = scene.replace(**{"tracers.count": dilute_impurity_count(scene, rules)})
+    notes.append(f"N = {n}: box {scene.box_length:.3g} sigma, at most {rules.box_fraction} "
+                 f"of the instability lengths and {rules.n_max} particles; s_max = "
+                 f"{s_max:g} = {rules.s_max_omega1:g}/omega1* (omega1* = {w1:.3g}), "
+                 f"sample_interval {dt:g}")
+    return scene, stable, notes
+
+
+# ------------------------------------------------------------------------ probe
+def _student(b: int) -> float:
+    """The Student-t factor of a 68.27% interval from b blocks (as the analysis applies)."""
+    from scipy import stats
+
+    return float(stats.t.ppf(0.5 + 0.6827 / 2, max(b - 1, 1)))
+
+
+def _probe_key(scene: Scene) -> str:
+    from granlmp import __version__
+    from granlmp.workflow.summary import ANALYSIS_VERSION
+
+    blob = json.dumps([scene.to_dict(), __version__, ANALYSIS_VERSION], sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _budget_from_dict(d: dict[str, Any]) -> ErrorBudget:
+    from granlmp.analysis.budget import COMPONENTS
+
+    def pair(v: Any) -> tuple[float, float] | None:
+        return None if v is None else (float(v[0]), float(v[1]))
+
+    return ErrorBudget(**{c: d.get(c) for c in COMPONENTS},
+                       statistical_uncertainty=d.get("statistical_uncertainty"),
+                       notes=dict(d.get("notes") or {}), window_s=pair(d.get("window_s")),
+                       window_collisions=pair(d.get("window_collisions")),
+                       flags=tuple(d.get("flags") or ()))
+
+
+def _drift(analysis: Any) -> tuple[float, float]:
+    """The fit-window rule's late-minus-early drift of the probe, relative, with its error
+    (0, 0 when a half of the window is too short)."""
+    from granlmp.analysis.budget import window_drift
+
+    r = analysis.results
+    wd = window_drift(r.s, r.msd, analysis.block_msd, (r.fit_range[0], r.fit_range[1]),
+                      "einstein", analysis.trajectories[0].scene.dim)
+    if wd is None:
+        return 0.0, 0.0
+    return wd.delta / r.D_einstein, wd.delta_err / abs(r.D_einstein)
+
+
+def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_replicas,
+              use_cache: bool = True) -> Probe:
+    """``n_replicas`` event-driven replicas of ``scene`` (seed PROBE_SEED), analysed as the
+    planned run will be; cached by Scene and code version in the planner's cache."""
+    import time
+
+    from granlmp.analysis import DiffusionAnalysis
+    from granlmp.engines import run_engine
+
+    sc = scene.replace(n_replicas=n_replicas, seed=PROBE_SEED)
+    key = _probe_key(sc) + ("" if engine == "edmd" else f"-{engine}")
+    path = cache_dir() / "probes.json"
+    cache: dict[str, Any] = {}
+    if use_cache:
+        try:
+            cache = json.loads(path.read_text())
+        except (OSError, ValueError):
+            cache = {}
+        if isinstance(cache, dict) and key in cache:
+            d = dict(cache[key])
+            d["budget"] = _budget_from_dict(d["budget"])
+            return Probe(**d)
+    c0 = time.process_time()
+    trajs = [run_engine("edmd", sc, replica=k) for k in range(n_replicas)]
+    from granlmp.analysis.budget import error_budget
+
+    analysis = DiffusionAnalysis(trajs).run()
+    res = analysis.results
+    if res.D_einstein is None or not res.D_einstein > 0 or res.D_einstein_err is None:
+        raise RuntimeError(f"plan: the probe at {scene.to_dict()} gave no D*")
+    drift, drift_err = _drift(analysis)
+    sd1 = res.D_einstein_err * math.sqrt(n_replicas) / _student(n_replicas) / res.D_einstein
+    probe = Probe(n_replicas=n_replicas, D_einstein=float(res.D_einstein),
+                  rel_sd_replica=float(sd1), budget=error_budget(analysis, sc, engine),
+                  drift=float(drift), drift_err=float(drift_err),
+                  fit_range=[float(x) for x in res.fit_range or []],
+                  cpu_s=time.process_time() - c0, seed=PROBE_SEED)
+    if use_cache:
+        from granlmp.io import atomic_write_text
+
+        d = asdict(probe)
+        d["budget"] = probe.budget.to_dict()
+        cache = cache if isinstance(cache, dict) else {}
+        cache[key] = d
+        path.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(path, json.dumps(cache, indent=1, sort_keys=True))
+    return probe
+
+
+# ------------------------------------------------------------------------- plan
+def predicted_fit_window(probe: Probe, b: int) -> float:
+    """What the fit-window rule (late minus early half, counted when resolved at 2 sigma)
+    will report for B replicas: the probe's drift, whose block error shrinks as
+    sqrt(R_probe/B); 0 while it stays unresolved."""
+    from granlmp.analysis.budget import DRIFT_LEVEL
+
+    if probe.drift_err <= 0.0:
+        return 0.0
+    sd_b = probe.drift_err / _student(probe.n_replicas) * math.sqrt(probe.n_replicas / b)
+    from scipy import stats
+
+    t_lim = float(stats.t.ppf(0.5 + DRIFT_LEVEL / 2, max(b - 1, 1)))
+    return abs(probe.drift) if abs(probe.drift) > t_lim * sd_b else 0.0
+
+
+def predicted_budget(probe: Probe, b: int, engine: str) -> ErrorBudget:
+    """The error budget of B replicas of the probed Scene."""
+    pb = probe.budget
+    notes = dict(pb.notes)
+    notes["statistical"] = (f"{b} replicas x sigma_1 = {probe.rel_sd_replica:.3g} per "
+                            f"replica (probe of {probe.n_replicas} replicas), Student-t")
+    notes["fit_window"] = (f"probe drift {probe.drift:+.2%} ± {probe.drift_err:.2%}, "
+                           "counted when resolved at 2 sigma with this many replicas")
+    return ErrorBudget(statistical=_student(b) * probe.rel_sd_replica / math.sqrt(b),
+                       statistical_uncertainty=1 / math.sqrt(2 * (b - 1)),
+                       fit_window=predicted_fit_window(probe, b), finite_size=pb.finite_size,
+                       concentration=pb.concentration,
+                       softness=pb.softness if engine == "lammps" else None, notes=notes,
+                       window_s=pb.window_s, window_collisions=pb.window_collisions)
+
+
+def replicas_for(probe: Probe, target: float, engine: str,
+                 rules: PlanRules = RULES) -> int | None:
+    """The smallest B >= min_replicas whose predicted total is at most ``target`` (None
+    when no B <= max_replicas reaches it)."""
+    b = rules.min_replicas
+    while b <= rules.max_replicas:
+        tot = predicted_budget(probe, b, engine).total
+        if tot is not None and tot <= target:
+            return b
+        # jump close to the statistical answer, then step (t_B ~ 1 beyond B = 30)
+        b = max(b + 1, int((probe.rel_sd_replica / target) ** 2 * 0.98))
+    return None
+
+
+def systematic_floor(probe: Probe, engine: str) -> float:
+    """The total error of infinitely many replicas: the drift (then always resolved),
+    concentration and softness in quadrature."""
+    pb = probe.budget
+    terms = [probe.drift, pb.concentration, pb.finite_size,
+             pb.softness if engine == "lammps" else None]
+    return math.sqrt(sum(v * v for v in terms if v is not None))
+
+
+def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None = None,
+         mass_ratio: float = 1.0, size_ratio: float = 1.0, *, target_error: float,
+         engine: str = "edmd", rules: PlanRules = RULES, use_cache: bool = True) -> Plan:
+    """The cheapest run whose predicted total error on D* (Einstein) is at most
+    ``target_error`` (relative, one sigma), with its predicted CPU per engine.
+
+    Raises SceneError naming the bad parameter. See the module docstring for the rules.
+    """
+    _check_args(target_error, engine)
+    scene, stable, notes = base_scene(dim, packing_fraction, alpha, alpha0, mass_ratio,
+                                      size_ratio, rules)
+    # a first, cheap probe in a box of at most probe_n particles; sigma_1 ~ N^(-1/2)
+    # (measured) carries it to the candidate N, which the final probe then measures
+    n_box = scene.n_particles
+    first = _with_particles(scene, min(n_box, rules.probe_n), rules)
+    probe = run_probe(first, engine, rules.probe_replicas, use_cache)
+    goal = _goal(target_error, systematic_floor(probe, engine))
+    scaled = _scaled(probe, first.n_particles, n_box)
+    b0 = replicas_for(scaled, goal, engine, rules)
+    n_final = _fewer_particles(scene, scaled, b0, goal, rules) or n_box
+    if n_final < n_box:
+        notes.append(f"N lowered to {n_final}: {rules.min_replicas} replicas of the largest "
+                     "box would beat the target (sigma_1 ~ N^(-1/2), measured)")
+    scene = _with_particles(scene, n_final, rules)
+    if n_final != first.n_particles:
+        probe = run_probe(scene, engine, rules.probe_replicas, use_cache)
+    floor = systematic_floor(probe, engine)
+    goal = _goal(target_error, floor)
+    if goal > target_error:
+        notes.append(f"target {target_error:.3g} is not above the systematic floor "
+                     f"{floor:.3g} (fit-window drift {probe.drift:+.2%}); planned for "
+                     f"{goal:.3g}")
+    b = replicas_for(probe, goal, engine, rules)
+    reachable = stable and floor < target_error and b is not None
+    if b is None:
+        b = rules.max_replicas
+        notes.append(f"the target needs more than {b} replicas")
+    scene = scene.replace(n_replicas=b)
+    budget = predicted_budget(probe, b, engine)
+    cost, cpu = _costs(scene, notes)
+    return Plan(scene=scene, engine=engine, target_error=float(target_error),
+                predicted_rel_error=float(budget.total or 0.0), error_budget=budget,
+                predicted_cpu_s=cpu, cost=cost, reachable=reachable,
+                best_reachable_error=floor if stable else None, probe=probe, notes=notes)
+
+
+def _goal(target: float, floor: float) -> float:
+    """The total to plan for: the target, or below a systematic floor the floor plus half
+    of it in statistics."""
+    return target if floor < target else math.hypot(floor, 0.5 * floor)
+
+
+def _scaled(probe: Probe, n_from: int, n_to: int) -> Probe:
+    """The probe carried to another N by sigma_1 ~ N^(-1/2) (statistical parts only)."""
+    f = math.sqrt(n_from / n_to)
+    return replace(probe, rel_sd_replica=probe.rel_sd_replica * f,
+                   drift_err=probe.drift_err * f)
+
+
+def _with_particles(scene: Scene, n: int, rules: PlanRules) -> Scene:
+    if n == scene.n_particles:
+        return scene
+    scene = scene.replace(n_particles=n)
+    if scene.tracers.kind == "impurity":
+        scene = scene.replace(**{"tracers.count": dilute_impurity_count(scene, rules)})
+    return scene
+
+
+def _fewer_particles(scene: Scene, probe: Probe, b: int | None, goal: float,
+                     rules: PlanRules) -> int | None:
+    """A smaller N for which min_replicas replicas still meet ``goal``, from
+    sigma_1 ~ N^(-1/2) with a 20% margin; None when the box is already as small as
+    useful (n_min, or the validator's smallest box)."""
+    if b is None or b > rules.min_replicas:
+        return None
+    pb = predicted_budget(probe, b, "edmd")
+    rest = goal**2 - ((pb.total or 0.0) ** 2 - (pb.statistical or 0.0) ** 2)  # stat share
+    if rest <= 0:
+        return None
+    n0 = scene.n_particles
+    stat = _student(b) * probe.rel_sd_replica / math.sqrt(b)
+    need = stat**2 / rest * n0 * 1.2
+    big = max(1.0, scene.size_ratio)
+    n_box = math.ceil(scene.number_density * (MIN_BOX_DIAMETERS * big) ** scene.dim)
+    n = max(int(math.ceil(need)), rules.n_min, n_box)
+    return n if n < 0.8 * n0 else None
+
+
+def _costs(scene: Scene, notes: list[str]) -> tuple[dict[str, CostPrediction],
+                                                    dict[str, float]]:
+    cost: dict[str, CostPrediction] = {}
+    for e in ENGINES:
+        try:
+            cost[e] = cost_model(e, scene.dim).predict(scene)
+        except (ImportError, RuntimeError, OSError) as exc:  # e.g. no LAMMPS here
+            notes.append(f"no {e} cost model: {exc}")
+    return cost, {e: c.total_s for e, c in cost.items()}
+
+
+def format_plan(p: Plan) -> str:
+    """The plan as text: the Scene's chosen fields, the predicted budget and CPU."""
+    sc, b = p.scene, p.error_budget
+
+    def f(v: float | None) -> str:
+        return "-" if v is None else f"{100 * v:.2f}%"
+
+    lines = [f"plan for d = {sc.dim}, packing fraction {sc.packing_fraction:g}, "
+             f"alpha = {sc.alpha:g}, target {100 * p.target_error:.2g}% on D* "
+             f"({'reachable' if p.reachable else 'NOT reachable'})",
+             f"  n_particles {sc.n_particles}, n_replicas {sc.n_replicas}, s_max {sc.s_max:g}, "
+             f"sample_interval {sc.sample_interval:g}, s_equilibrate {sc.s_equilibrate:g}"
+             + (f", impurities {sc.n_impurities}" if sc.n_impurities else ""),
+             f"  predicted error {f(p.predicted_rel_error)}: " + ", ".join(
+                 f"{k} {f(getattr(b, k))}" for k in
+                 ("statistical", "fit_window", "finite_size", "concentration", "softness"))
+             + f"; dominant {b.dominant}",
+             "  best reachable: " + (f(p.best_reachable_error) if p.best_reachable_error
+                                     is not None else "none (unstable state)")]
+    for e, c in p.cost.items():
+        lines.append(f"  predicted CPU {e}: {c.total_s:.3g} s (engine {c.engine_s:.3g} s, "
+                     f"analysis {c.analysis_s:.3g} s)")
+    lines += [f"  note: {n}" for n in p.notes]
+    return "\n".join(lines)
