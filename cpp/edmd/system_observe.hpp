@@ -136,8 +136,29 @@ inline std::string System<D>::state() const {
   put(&n, 8);
   put(&L, 8);
   put(&nc, sizeof(nc));
+  static_assert(sizeof(Hot) == 8 * (2 * D + 1) + 8, "Hot is written raw: it must have no padding");
   put(hot.data(), sizeof(Hot) * hot.size());
-  put(ev.data(), sizeof(Event) * ev.size());
+  // Field by field in the struct's own layout, padding (2D: 8 bytes) written as zeros: the
+  // padding of the live records is indeterminate and would make equal states differ.
+  static_assert(offsetof(Event, img) + sizeof(Event::img) == 40 + 8 * D,
+                "a new Event field must be added to state() and set_state()");
+  out.reserve(out.size() + sizeof(Event) * ev.size());
+  for (const Event& e : ev) {
+    char rec[sizeof(Event)] = {};
+    auto field = [&](size_t offset, const void* p, size_t nbytes) {
+      std::memcpy(rec + offset, p, nbytes);
+    };
+    field(offsetof(Event, tcol), &e.tcol, sizeof e.tcol);
+    field(offsetof(Event, tcross), &e.tcross, sizeof e.tcross);
+    field(offsetof(Event, tlc), &e.tlc, sizeof e.tlc);
+    field(offsetof(Event, partner), &e.partner, sizeof e.partner);
+    field(offsetof(Event, pcoll), &e.pcoll, sizeof e.pcoll);
+    field(offsetof(Event, cdir), &e.cdir, sizeof e.cdir);
+    field(offsetof(Event, cprev), &e.cprev, sizeof e.cprev);
+    field(offsetof(Event, cc), e.cc, sizeof e.cc);
+    field(offsetof(Event, img), e.img, sizeof e.img);
+    put(rec, sizeof rec);
+  }
   put(head.data(), 4 * head.size());
   put(ident.data(), 4 * ident.size());
   double sc[] = {t_now, lambda, tphys_anchor, tau_anchor, s_acc, t_rate, rate, E_fluid,
@@ -149,6 +170,7 @@ inline std::string System<D>::state() const {
   put(ic, sizeof(ic));
   double wds = wd_s;
   put(&wds, 8);
+  static_assert(std::has_unique_object_representations_v<Counters>, "Counters: no padding");
   put(&cnt, sizeof(cnt));
   return out;
 }
