@@ -77,27 +77,36 @@ IArr check_index(IArr idx, int n) {
   return idx;
 }
 
-}  // namespace
+// Eq. (2.1) applied to one pair, for testing the rule on its own (see collision_rule.hpp).
+template <int D>
+py::tuple collision_rule_d(const double* vi0, const double* vj0, const double* n, double mi,
+                           double mj, double alpha) {
+  double norm2 = 0;
+  for (int k = 0; k < D; ++k) norm2 += n[k] * n[k];
+  if (!(norm2 > 0) || !std::isfinite(norm2))
+    throw std::invalid_argument("normal must be a finite non-zero vector");
+  const double nn = std::sqrt(norm2);
+  double unit[D], vi[D], vj[D], gn = 0;
+  for (int k = 0; k < D; ++k) {
+    unit[k] = n[k] / nn;
+    vi[k] = vi0[k];
+    vj[k] = vj0[k];
+    gn += unit[k] * (vj[k] - vi[k]);
+  }
+  if (!(gn < 0)) throw std::invalid_argument("the pair must approach: normal . (v_j - v_i) < 0");
+  const double J = edmd::apply_collision_rule<D>(vi, vj, unit, gn, mi, mj, alpha);
+  const double dE = edmd::collision_energy_change(mi, mj, alpha, gn);
+  Arr out_i(D), out_j(D);
+  for (int k = 0; k < D; ++k) {
+    out_i.mutable_data()[k] = vi[k];
+    out_j.mutable_data()[k] = vj[k];
+  }
+  return py::make_tuple(out_i, out_j, J, dE);
+}
 
-PYBIND11_MODULE(_core, m) {
-  m.doc() = "Event-driven MD of smooth inelastic hard spheres/disks (granlmp.edmd core)";
-  py::register_exception<edmd::CollapseError>(m, "CollapseError", PyExc_RuntimeError);
-
-  py::class_<PySystem>(m, "System", R"doc(
-Low-level EDMD system: one scheduled event per particle, calendar queue, cell lists.
-
-Particles [0, n_fluid) are fluid (species 0), the rest impurities (species 1).
-Velocities are physical; time is the physical time t; the s clock (Eq. 2.22) is
-s = int n sqrt(2 T_fluid) dt with n the fluid number density.
-)doc")
-      .def(py::init<int, double, Arr, Arr, IArr, int, std::vector<double>, std::vector<double>,
-                    std::vector<std::vector<double>>, double, double, double, double>(),
-           py::arg("dim"), py::arg("box_length"), py::arg("pos"), py::arg("vel"),
-           py::arg("species"), py::arg("n_fluid"), py::arg("mass"), py::arg("diam"),
-           py::arg("alpha"), py::arg("tc") = 0.0, py::arg("number_density"),
-           py::arg("cell_factor") = 1.0, py::arg("collapse_ratio") = 1000.0)
-      .def_property_readonly("dim", [](const PySystem& s) { return s.dim_; })
-      .def_property_readonly("n", [](const PySystem& s) { return s.n_; })
+// Settings: elastic mode, rescaling, TC time, storage sort, queue buckets, prefetch depth.
+void bind_settings(py::class_<PySystem>& c) {
+  c
       .def("set_elastic", [](PySystem& s, bool e) { s.with([&](auto& x) { x.set_elastic(e); }); },
            py::arg("elastic"), "Force all collisions elastic (alpha = 1), e.g. for melting.")
       .def("set_rescale",
@@ -109,28 +118,30 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
            "collisions (0: off). O(1): a global velocity scale.")
       .def("set_sort_every",
            [](PySystem& s, int k) {
-             if (k < 0) throw std::invalid_argument("sort_every must be >= 0");
-             s.with([&](auto& x) { x.sort_every = k; });
+             s.with([&](auto& x) { x.set_sort_every(k); });
            },
            py::arg("renormalisations"),
            "Re-sort particle storage by cell every k renormalisations (0: never).")
       .def("set_bucket_events",
            [](PySystem& s, double b) {
-             if (!(b > 0) || !std::isfinite(b))
-               throw std::invalid_argument("bucket_events must be > 0");
-             s.with([&](auto& x) { x.bucket_events = b; });
+             s.with([&](auto& x) { x.set_bucket_events(b); });
            },
            py::arg("events"),
            "Mean events per calendar bucket, used from the next queue rebuild (renormalise). "
            "Changes speed only, never the trajectory.")
       .def("set_deep_prefetch",
-           [](PySystem& s, bool on) { s.with([&](auto& x) { x.large = on; }); },
+           [](PySystem& s, bool on) { s.with([&](auto& x) { x.set_deep_prefetch(on); }); },
            py::arg("on"),
            "Use the deeper prefetch pipeline meant for systems beyond the cache (on by "
            "default above about 1.3e5 particles). Changes speed only, never the trajectory.")
       .def_property_readonly("deep_prefetch",
-                             [](const PySystem& s) { return s.with([](auto& x) { return x.large; }); })
-      .def("set_tc", [](PySystem& s, double tc) { s.with([&](auto& x) { x.set_tc(tc); }); })
+                             [](const PySystem& s) { return s.with([](auto& x) { return x.deep_prefetch(); }); })
+      .def("set_tc", [](PySystem& s, double tc) { s.with([&](auto& x) { x.set_tc(tc); }); });
+}
+
+// Advancing the event loop.
+void bind_advancing(py::class_<PySystem>& c) {
+  c
       .def("advance_collisions",
            [](PySystem& s, long long n, long long max_events) {
              if (max_events <= 0) throw std::invalid_argument("max_events must be > 0");
@@ -149,25 +160,30 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
            },
            py::arg("s_target"), py::arg("max_events") = (long long)1 << 62,
            "Process events until the s clock would pass s_target (True; the sample time is "
-           "then sample_time) or max_events events were processed (False).")
+           "then sample_time) or max_events events were processed (False).");
+}
+
+// Clocks, counters and thermodynamic queries.
+void bind_queries(py::class_<PySystem>& c) {
+  c
       .def_property_readonly("sample_time",
                              [](const PySystem& s) {
-                               return s.with([](auto& x) { return x.phys_time(x.t_sample); });
+                               return s.with([](auto& x) { return x.sample_time(); });
                              })
       .def_property_readonly("time",
                              [](const PySystem& s) {
-                               return s.with([](auto& x) { return x.phys_time(x.t_now); });
+                               return s.with([](auto& x) { return x.time(); });
                              })
-      .def_property_readonly("s", [](const PySystem& s) { return s.with([](auto& x) { return x.s_now(); }); })
+      .def_property_readonly("s", [](const PySystem& s) { return s.with([](auto& x) { return x.s(); }); })
       .def_property_readonly("collisions", [](const PySystem& s) {
-        return s.with([](auto& x) { return (unsigned long long)x.cnt.collisions; });
+        return s.with([](auto& x) { return (unsigned long long)x.counters().collisions; });
       })
-      .def_property_readonly("virial", [](const PySystem& s) { return s.with([](auto& x) { return x.virial; }); })
+      .def_property_readonly("virial", [](const PySystem& s) { return s.with([](auto& x) { return x.virial(); }); })
       .def_property_readonly("accum_log", [](const PySystem& s) {
-        return s.with([](auto& x) { return x.accum_log; });
+        return s.with([](auto& x) { return x.accumulated_log_cooling(); });
       })
-      .def_property_readonly("box_length", [](const PySystem& s) { return s.with([](auto& x) { return x.L; }); })
-      .def_property_readonly("cells_per_side", [](const PySystem& s) { return s.with([](auto& x) { return x.nc; }); })
+      .def_property_readonly("box_length", [](const PySystem& s) { return s.with([](auto& x) { return x.box_length(); }); })
+      .def_property_readonly("cells_per_side", [](const PySystem& s) { return s.with([](auto& x) { return x.cells_per_side(); }); })
       .def("temperature", [](const PySystem& s) { return s.with([](auto& x) { return x.temperature(); }); },
            "Fluid kinetic temperature (Eq. 2.17), exact O(N) sum.")
       .def("species_temperature",
@@ -185,7 +201,7 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
            [](const PySystem& s) {
              return s.with([](auto& x) {
                py::dict d;
-               const auto& c = x.cnt;
+               const auto& c = x.counters();
                d["events"] = c.events;
                d["collisions"] = c.collisions;
                d["cell_crossings"] = c.cell_crossings;
@@ -200,11 +216,16 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
                d["queue_heap_buckets"] = x.queue_heap_buckets();
                return d;
              });
-           })
+           });
+}
+
+// Positions, velocities and monitors.
+void bind_sampling(py::class_<PySystem>& c) {
+  c
       .def("positions",
            [](const PySystem& s, bool at_sample) {
              Arr out({(py::ssize_t)s.n_, (py::ssize_t)s.dim_});
-             s.with([&](auto& x) { x.positions_at(at_sample ? x.t_sample : x.t_now, out.mutable_data()); });
+             s.with([&](auto& x) { x.positions(at_sample, out.mutable_data()); });
              return out;
            },
            py::arg("at_sample") = false, "Wrapped positions of all particles, shape (n, dim).")
@@ -219,7 +240,7 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
              check_index(idx, s.n_);
              Arr out({(py::ssize_t)idx.shape(0), (py::ssize_t)s.dim_});
              s.with([&](auto& x) {
-               x.unwrapped_positions_at(x.t_sample, idx.data(), (int)idx.shape(0), out.mutable_data());
+               x.tracer_positions(idx.data(), (int)idx.shape(0), out.mutable_data());
              });
              return out;
            },
@@ -235,13 +256,18 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
       .def("monitors",
            [](const PySystem& s) {
              double tr = 0, sk = 0;
-             s.with([&](auto& x) { x.monitors_at(x.t_sample, tr, sk); });
+             s.with([&](auto& x) { x.monitors(tr, sk); });
              py::dict d;
              d["transverse_ratio"] = tr;
              d["structure_factor_kmin"] = sk;
              return d;
            },
-           "Homogeneity monitors at the sample time (O(N)).")
+           "Homogeneity monitors at the sample time (O(N)).");
+}
+
+// Checkpoint state and memory use.
+void bind_state(py::class_<PySystem>& c) {
+  c
       .def("get_state",
            [](const PySystem& s) { return py::bytes(s.with([](auto& x) { return x.state(); })); },
            "The full dynamic state as bytes (for checkpoints).")
@@ -253,4 +279,61 @@ s = int n sqrt(2 T_fluid) dt with n the fluid number density.
            py::arg("state"))
       .def("memory_bytes", [](const PySystem& s) { return s.with([](auto& x) { return x.bytes(); }); },
            "Bytes held by the particle, event, cell and queue arrays.");
+}
+
+// The collision rule alone, for tests.
+void bind_collision_rule(py::module_& m) {
+  m.def("collision_rule",
+        [](Arr v_i, Arr v_j, Arr normal, double m_i, double m_j, double alpha) {
+          const py::ssize_t d = v_i.size();
+          if ((d != 2 && d != 3) || v_i.ndim() != 1 || v_j.ndim() != 1 || normal.ndim() != 1 ||
+              v_j.size() != d || normal.size() != d)
+            throw std::invalid_argument("v_i, v_j and normal must be vectors of length 2 or 3");
+          if (!(m_i > 0) || !(m_j > 0) || !std::isfinite(m_i) || !std::isfinite(m_j))
+            throw std::invalid_argument("masses must be positive and finite");
+          if (!(alpha > 0 && alpha <= 1))
+            throw std::invalid_argument("alpha must be in (0, 1]");
+          if (d == 2)
+            return collision_rule_d<2>(v_i.data(), v_j.data(), normal.data(), m_i, m_j, alpha);
+          return collision_rule_d<3>(v_i.data(), v_j.data(), normal.data(), m_i, m_j, alpha);
+        },
+        py::arg("v_i"), py::arg("v_j"), py::arg("normal"), py::arg("m_i"), py::arg("m_j"),
+        py::arg("alpha"), R"doc(
+The engine's collision rule, Eq. (2.1), for one pair at contact.
+
+`normal` points from i to j (any length); the pair must approach. Returns
+(v_i', v_j', J, dE): post-collision velocities, the momentum transfer
+J = (1 + alpha) mu (n . (v_j - v_i)) (negative) and the kinetic energy change
+-mu (1 - alpha^2) (n . g)^2 / 2 (Sec. 2).
+)doc");
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_core, m) {
+  m.doc() = "Event-driven MD of smooth inelastic hard spheres/disks (granlmp.edmd core)";
+  py::register_exception<edmd::CollapseError>(m, "CollapseError", PyExc_RuntimeError);
+
+  bind_collision_rule(m);
+
+  py::class_<PySystem> c(m, "System", R"doc(
+Low-level EDMD system: one scheduled event per particle, calendar queue, cell lists.
+
+Particles [0, n_fluid) are fluid (species 0), the rest impurities (species 1).
+Velocities are physical; time is the physical time t; the s clock (Eq. 2.22) is
+s = int n sqrt(2 T_fluid) dt with n the fluid number density.
+)doc");
+  c.def(py::init<int, double, Arr, Arr, IArr, int, std::vector<double>, std::vector<double>,
+                    std::vector<std::vector<double>>, double, double, double, double>(),
+           py::arg("dim"), py::arg("box_length"), py::arg("pos"), py::arg("vel"),
+           py::arg("species"), py::arg("n_fluid"), py::arg("mass"), py::arg("diam"),
+           py::arg("alpha"), py::arg("tc") = 0.0, py::arg("number_density"),
+           py::arg("cell_factor") = 1.0, py::arg("collapse_ratio") = 1000.0)
+      .def_property_readonly("dim", [](const PySystem& s) { return s.dim_; })
+      .def_property_readonly("n", [](const PySystem& s) { return s.n_; });
+  bind_settings(c);
+  bind_advancing(c);
+  bind_queries(c);
+  bind_sampling(c);
+  bind_state(c);
 }

@@ -43,14 +43,14 @@
 #include <vector>
 
 #include "calendar.hpp"
+#include "cell_grid.hpp"
+#include "collision_clock.hpp"
+#include "collision_rule.hpp"
 #include "hugealloc.hpp"
+#include "tc_model.hpp"
+#include "watchdog.hpp"
 
 namespace edmd {
-
-class CollapseError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct Counters {
   uint64_t events = 0;
@@ -72,7 +72,7 @@ struct Params {
   double mass[2] = {1, 1};
   double diam[2] = {1, 1};
   double alpha[2][2] = {{1, 1}, {1, 1}};
-  double tc = 0;              // TC-model time
+  double tc = 0;              // TC-model time (physical)
   double number_density = 0;  // fluid n, for the s clock (l = 1/n)
   double cell_factor = 1.0;   // cell width >= cell_factor * largest contact distance
   double collapse_ratio = 1000.0;  // collisions per particle per unit s that means collapse
@@ -84,38 +84,54 @@ class System {
   struct alignas(D == 3 ? 64 : 16) Hot {  // 3D: exactly one cache line; 2D: 48 bytes
     double x[D];
     double v[D];
-    double t;        // time of x
-    uint32_t coll;   // 2 * collision count + species (lowest bit)
-    int32_t next;    // next particle in the same cell
+    double t;            // time of x
+    uint32_t counter;    // 2 * collision count + species (lowest bit)
+    int32_t cell_next;   // next particle in the same cell
   };
   // Everything else touched per event, in one cache line.
   struct alignas(64) Event {
-    double tcol;      // best predicted collision (absolute time) or +inf
-    double tcross;    // next cell crossing
-    double tlc;       // time of the last collision (TC model)
-    int32_t partner;  // -1: none
-    uint32_t pcoll;   // partner's counter when predicted
-    int32_t cdir;     // crossing: 2 * axis + (1 if upward)
-    int32_t cprev;    // previous particle in the same cell
-    int32_t cc[D];    // cell coordinates
-    int32_t img[D];   // periodic images crossed (unwrapped = x + img L)
+    double t_collision;       // best predicted collision (absolute time) or +inf
+    double t_crossing;        // next cell crossing
+    double t_last_collision;  // TC model
+    int32_t partner;          // -1: none
+    uint32_t partner_counter; // partner's counter when predicted
+    int32_t crossing_dir;     // 2 * axis + (1 if upward)
+    int32_t cell_prev;        // previous particle in the same cell
+    int32_t cell[D];          // cell coordinates
+    int32_t image[D];         // periodic images crossed (unwrapped = x + image L)
   };
 
   static constexpr double kInf = std::numeric_limits<double>::infinity();
+  // Particle records beyond the last-level cache: the deeper prefetch pipeline pays off.
+  static constexpr size_t kLargeBytes = size_t(16) << 20;
 
   System(const Params& p, const double* pos, const double* vel, const int* species, int n);
 
   // ------------------------------------------------------------------ settings
-  void set_elastic(bool e) { force_elastic = e; }
+  void set_elastic(bool e) { force_elastic_ = e; }
   void set_rescale(long long every_collisions, double T_target);
-  void set_tc(double tc);
+  void set_tc(double tc) { tc_model_.set_time(tc); }
+  // Re-sort the storage by cell every k renormalisations (0: never).
+  void set_sort_every(int k);
+  // Mean events per calendar bucket, used from the next queue rebuild.
+  void set_bucket_events(double b);
+  void set_deep_prefetch(bool on) { deep_prefetch_ = on; }
+  bool deep_prefetch() const { return deep_prefetch_; }
 
   // ------------------------------------------------------------------ queries
+  int size() const { return n_; }
+  double box_length() const { return box_; }
+  int cells_per_side() const { return grid_.per_side(); }
   double temperature() const;
   double species_temperature(int s) const;
-  double s_now() const { return s_acc + rate * (t_now - t_rate); }
-
-  // Minimum of r_ij / sigma_ij over all pairs in neighbouring cells (at t_now).
+  // Physical time now and at the last sample point (advance_to_s).
+  double time() const { return clock_.phys_time(tau_now_); }
+  double sample_time() const { return clock_.phys_time(tau_sample_); }
+  double s() const { return clock_.s_at(tau_now_); }
+  const Counters& counters() const { return counters_; }
+  double virial() const { return virial_; }
+  double accumulated_log_cooling() const { return accum_log_; }
+  // Minimum of r_ij / sigma_ij over all pairs in neighbouring cells (now).
   double min_gap_ratio() const;
 
   // ------------------------------------------------------------------ advancing
@@ -126,43 +142,24 @@ class System {
   // sample_time() is the time at which s == s_target.
   bool advance_to_s(double s_target, long long max_events);
 
-  // Each loop is compiled once per pipeline depth (see step), so the small-system loop is
-  // exactly as tight as without the large-system path.
-  template <bool Large>
-  long long advance_collisions_t(long long ncoll, long long max_events);
-
-  template <bool Large>
-  bool advance_to_s_t(double s_target, long long max_events);
-
   // ------------------------------------------------------------------ sampling
-  double sample_time() const { return t_sample; }
-  void unwrapped_positions_at(double t, const int* idx, int m, double* out) const;
+  // Unwrapped positions (at the sample time) and velocities of the particles idx[0..m).
+  void tracer_positions(const int* idx, int m, double* out) const;
   void velocities_of(const int* idx, int m, double* out) const;
-  // Wrapped positions of all particles at time t (into [0, L)).
-  void positions_at(double t, double* out) const;
+  // Wrapped positions of all particles (into [0, L)), now or at the sample time.
+  void positions(bool at_sample, double* out) const;
   void all_velocities(double* out) const;
-  // Homogeneity monitors at time t: transverse-velocity ratio and S(k_min).
-  void monitors_at(double t, double& transverse, double& sk) const;
+  // Homogeneity monitors at the sample time: transverse-velocity ratio and S(k_min).
+  void monitors(double& transverse, double& sk) const;
 
   // ------------------------------------------------------------------ rescaling
-  // Physical velocities are v = lambda * u with u the stored ones; the stored dynamics runs
-  // in an internal time tau with dt = dtau / lambda. Hard-sphere event order is invariant
-  // under a velocity scale, so multiplying all velocities by f is lambda *= f: O(1), the
-  // event queue is untouched. lambda is folded into u at each renormalisation (O(N)).
+  // Multiply all velocities by f: O(1) through the clock's lambda, queue untouched.
   void scale_velocities(double f);
   // Rescale so the fluid temperature becomes T (exact O(N) sum); returns ln(T_before / T).
   double rescale_temperature(double T);
-  double phys_time(double tau) const { return tphys_anchor + (tau - tau_anchor) / lambda; }
-
-  // Fold lambda into the velocities and move the time origin to now:
-  // u' = lambda u, tau' = (tau - tau_now) / lambda. O(N), then the queue is re-bucketed.
+  // Fold lambda into the velocities and move the time origin to now; O(N), then the queue
+  // is re-bucketed.
   void renormalise();
-
-  // Permute the storage so particles of one cell are contiguous and cells are in index
-  // order (counting sort, stable in the old slot order: deterministic). O(N).
-  void sort_by_cell();
-  template <class V>
-  void permute(V& a, const std::vector<int32_t>& order);
 
   // ------------------------------------------------------------------ state
   // Everything that determines the future, as one byte string.
@@ -171,50 +168,51 @@ class System {
 
   size_t bytes() const;
   // Current buckets of the event queue that outgrew the sorted array (see calendar.hpp).
-  uint64_t queue_heap_buckets() const { return queue.heap_buckets(); }
-
-  // ------------------------------------------------------------------ public state
-  Params P;
-  int N;
-  double L, w;
-  int nc, ncell;
-  std::vector<int32_t> cpart[D];
-  std::vector<int32_t> nbr_idx[D];
-  std::vector<double> nbr_sh;
-  std::vector<double> bnd;
-  bool multi;
-  double sig[2][2], sig2[2][2], mass[2];
-  Counters cnt;
-  double t_now = 0, t_sample = 0;        // internal time tau
-  double lambda = 1.0;                     // physical velocity = lambda * stored velocity
-  double tphys_anchor = 0, tau_anchor = 0; // t_phys(tau) = anchor + (tau - tau_anchor) / lambda
-  double s_acc = 0, t_rate = 0, rate = 0, E_fluid = 0;
-  double virial = 0;       // sum over collisions of mu (1 + alpha) |g.n| r (physical units)
-  double accum_log = 0;    // sum of ln(T_before / T_after) over periodic rescales
-  bool force_elastic = false;
-  long long rescale_every = 0;
-  double rescale_T = 1.0;
-  uint64_t last_rescale_coll = 0, last_renorm_coll = 0;
-  uint64_t wd_coll = 0, wd_events = 0;
-  double wd_s = 0;
-  double bucket_events = 8.0;  // mean events per calendar bucket
-  int renorm_every = 4;         // renormalise (and re-sort) every this many N collisions
-  int sort_every = 1;       // sort storage every this many renormalisations (0: never)
-  // Particle records beyond the last-level cache: the deeper prefetch pipeline pays off.
-  static constexpr size_t kLargeBytes = size_t(16) << 20;
-  bool large = false;
+  uint64_t queue_heap_buckets() const { return queue_.heap_buckets(); }
 
  private:
+  // ------------------------------------------------------------------ data
+  Params params_;
+  int n_;
+  double box_;
+  bool has_impurities_;
+  double sigma_[2][2], sigma2_[2][2], mass_[2];
+  CellGrid<D> grid_;
+  CollisionClock<D> clock_;
+  TcModel tc_model_;
+  CollapseWatchdog watchdog_;
+  Counters counters_;
+  double tau_now_ = 0, tau_sample_ = 0;  // internal time tau
+  double fluid_energy_ = 0;              // of the stored velocities
+  double virial_ = 0;     // sum over collisions of mu (1 + alpha) |g.n| r (physical units)
+  double accum_log_ = 0;  // sum of ln(T_before / T_after) over periodic rescales
+  bool force_elastic_ = false;
+  long long rescale_every_ = 0;
+  double rescale_T_ = 1.0;
+  uint64_t last_rescale_collisions_ = 0, last_renormalise_collisions_ = 0;
+  double bucket_events_ = 8.0;  // mean events per calendar bucket
+  int renormalise_every_ = 4;   // renormalise (and re-sort) every this many N collisions
+  int sort_every_ = 1;          // sort storage every this many renormalisations (0: never)
+  bool deep_prefetch_ = false;
+
   hvector<Hot> hot;
   // Storage is re-sorted by cell for cache locality: ident[slot] = particle id (input order),
   // where[id] = slot. Everything visible from outside uses ids.
   std::vector<int32_t> ident, where;
   hvector<Event> ev;
-  hvector<int32_t> head;
-  Calendar queue;
+  Calendar queue_;
+
+  // The cell lists' links, stored in the particle records (for CellGrid::insert/remove).
+  struct CellLinks {
+    Hot* hot;
+    Event* ev;
+    int32_t& next(int i) const { return hot[i].cell_next; }
+    int32_t& prev(int i) const { return ev[i].cell_prev; }
+  };
+  CellLinks links() { return CellLinks{hot.data(), ev.data()}; }
 
   inline double sigma(int i, int j) const {
-    return multi ? sig[hot[i].coll & 1u][hot[j].coll & 1u] : sig[0][0];
+    return has_impurities_ ? sigma_[hot[i].counter & 1u][hot[j].counter & 1u] : sigma_[0][0];
   }
   inline void pos_at(int i, double t, double* x) const {
     const Hot& h = hot[i];
@@ -228,38 +226,28 @@ class System {
       for (int k = 0; k < D; ++k) h.x[k] += h.v[k] * dt;
     h.t = t;
   }
-  inline int cell_of(int i) const {
-    int c = 0;
-    for (int k = 0; k < D; ++k) c += cpart[k][ev[i].cc[k]];
-    return c;
-  }
-  inline void cell_insert(int i, int c) {
-    int h = head[c];
-    hot[i].next = h;
-    ev[i].cprev = -1;
-    if (h >= 0) ev[h].cprev = i;
-    head[c] = i;
-  }
-  inline void cell_remove(int i, int c) {
-    int p = ev[i].cprev, nx = hot[i].next;
-    if (p >= 0)
-      hot[p].next = nx;
-    else
-      head[c] = nx;
-    if (nx >= 0) ev[nx].cprev = p;
+  inline int cell_of(int i) const { return grid_.index(ev[i].cell); }
+  inline void neighbour_tables(int i, int idx[D][3], double sh[D][3]) const {
+    grid_.neighbour_tables(ev[i].cell, idx, sh);
   }
 
+  void place_particles(const double* pos, const double* vel, const int* species);
   void recompute_energy();
-  inline void update_rate() {
-    double T = 2.0 * E_fluid / (D * (double)P.n_fluid);
-    rate = T > 0 ? P.number_density * std::sqrt(2.0 * T) : 0.0;
-  }
+  // Permute the storage so particles of one cell are contiguous and cells are in index
+  // order (counting sort, stable in the old slot order: deterministic). O(N).
+  void sort_by_cell();
+  template <class V>
+  static void permute(V& a, const std::vector<int32_t>& order);
+  void build_queue(bool predict);
 
-  // Neighbour cell tables of particle i: index and periodic shift per axis and offset.
-  inline void neighbour_tables(int i, int idx[D][3], double sh[D][3]) const;
-  template <class F>
-  inline void for_each_neighbour_cell(const int idx[D][3], const double sh[D][3], F&& f) const;
+  // Each loop is compiled once per pipeline depth (see step), so the small-system loop is
+  // exactly as tight as without the large-system path.
+  template <bool Large>
+  long long advance_collisions_t(long long ncoll, long long max_events);
+  template <bool Large>
+  bool advance_to_s_t(double s_target, long long max_events);
 
+  // ------------------------------------------------------------------ prediction
   // Earliest collision of i (synced at t) after t with the particles of the given cells
   // (first particle of each list and its periodic shift). Pass 1 walks the lists and keeps,
   // branch-free, the pairs that approach (b < 0), hit or overlap, and may beat the best time
@@ -280,8 +268,6 @@ class System {
   // shifts are not even written.
   inline void scan_cells(const Hot& hi, const int* first, const double (*shift)[D],
                          bool shifted, double t, double& best_dt, int& best_j) const;
-  // True when i's cell is not on the box surface: no neighbour cell is a periodic image.
-  inline bool interior(int i) const;
 
   // Branch-free: the signs of the velocity components are random, so branches on them
   // mispredict about half the time. Ties go to the lowest axis.
@@ -314,8 +300,6 @@ class System {
   // Full prediction for i, synced at t.
   void predict_full(int i, double t);
 
-  void build_queue(bool predict);
-
   // ------------------------------------------------------------------ events
   // Rows of the 3^D neighbour cells (one prefetch per row of three cells).
   inline void prefetch_heads(int i) const;
@@ -324,12 +308,26 @@ class System {
   // along the crossing axis from the old cell, 1 in the others), else the 3^D neighbours.
   template <class F>
   inline void for_each_event_cell(int i, F&& f) const;
+  // Request what the event after the current one will touch (software pipeline).
+  template <bool Large>
+  inline void prefetch_next_event();
   template <bool Large>
   inline void step(int i);
 
   void do_crossing(int i, double t);
+  // Gather the newly exposed slab of cells (offset o along axis k) into first / shift.
+  inline int gather_slab(int k, int o, const int idx[D][3], const double sh[D][3],
+                         int* first, double (*shift)[D]) const;
+  // Contact of the synced pair a, b: unit normal from a to b, distance, gn = unit . (v_b -
+  // v_a). False when the pair no longer approaches (round-off).
+  inline bool contact(const Hot& a, const Hot& b, double* unit, double& rn, double& gn) const;
   void collide(int i, int j, double t);
-  void watchdog();
+  // Periodic temperature rescale and renormalisation after a collision.
+  inline void after_collision();
+  void check_collapse() {
+    if (watchdog_.due(counters_.events, n_))
+      watchdog_.check(counters_.events, counters_.collisions, s(), tau_now_, n_);
+  }
 };
 
 }  // namespace edmd

@@ -1,72 +1,71 @@
 // System<D>: the event loop (pop, prefetch the next event, then a cell crossing, an
-// invalidated prediction or a collision, Eq. 2.1) and the collapse watchdog.
-// Included by system.hpp.
+// invalidated prediction or a collision, Eq. 2.1). Included by system.hpp.
 #pragma once
 
 namespace edmd {
 
 template <int D>
 inline long long System<D>::advance_collisions(long long ncoll, long long max_events) {
-  return large ? advance_collisions_t<true>(ncoll, max_events)
-               : advance_collisions_t<false>(ncoll, max_events);
+  return deep_prefetch_ ? advance_collisions_t<true>(ncoll, max_events)
+                        : advance_collisions_t<false>(ncoll, max_events);
 }
 
 template <int D>
 inline bool System<D>::advance_to_s(double s_target, long long max_events) {
-  return large ? advance_to_s_t<true>(s_target, max_events)
-               : advance_to_s_t<false>(s_target, max_events);
+  return deep_prefetch_ ? advance_to_s_t<true>(s_target, max_events)
+                        : advance_to_s_t<false>(s_target, max_events);
 }
 
 template <int D>
 template <bool Large>
 inline long long System<D>::advance_collisions_t(long long ncoll, long long max_events) {
-  uint64_t target = cnt.collisions + (uint64_t)std::max(0LL, ncoll);
-  uint64_t ev0 = cnt.events;
-  while (cnt.collisions < target && (long long)(cnt.events - ev0) < max_events) {
-    int i = queue.top();
+  uint64_t target = counters_.collisions + (uint64_t)std::max(0LL, ncoll);
+  uint64_t ev0 = counters_.events;
+  while (counters_.collisions < target && (long long)(counters_.events - ev0) < max_events) {
+    int i = queue_.top();
     if (i < 0) throw CollapseError("no events left: all particles are at rest");
     step<Large>(i);
   }
-  return (long long)(cnt.collisions - (target - (uint64_t)std::max(0LL, ncoll)));
+  return (long long)(counters_.collisions - (target - (uint64_t)std::max(0LL, ncoll)));
 }
 
 template <int D>
 template <bool Large>
 inline bool System<D>::advance_to_s_t(double s_target, long long max_events) {
-  uint64_t ev0 = cnt.events;
+  uint64_t ev0 = counters_.events;
   for (;;) {
-    int i = queue.top();
-    double tn = i >= 0 ? queue.key(i) : kInf;
-    double s_next = s_acc + rate * (tn - t_rate);
+    int i = queue_.top();
+    double tn = i >= 0 ? queue_.key(i) : kInf;
+    double s_next = clock_.s_at(tn);
     if (s_next >= s_target) {
-      if (!(rate > 0)) throw CollapseError("the s clock does not advance (T = 0)");
-      double ts = t_rate + (s_target - s_acc) / rate;
+      if (!(clock_.rate() > 0)) throw CollapseError("the s clock does not advance (T = 0)");
+      double ts = clock_.tau_at_s(s_target);
       if (ts > tn) ts = tn;
-      if (ts < t_now) ts = t_now;
-      t_sample = ts;
+      if (ts < tau_now_) ts = tau_now_;
+      tau_sample_ = ts;
       return true;
     }
-    if ((long long)(cnt.events - ev0) >= max_events) return false;
+    if ((long long)(counters_.events - ev0) >= max_events) return false;
     step<Large>(i);
   }
 }
 
 template <int D>
 inline void System<D>::prefetch_heads(int i) const {
-  const int* nx = &nbr_idx[0][3 * ev[i].cc[0]];
-  const int* ny = &nbr_idx[1][3 * ev[i].cc[1]];
+  const int* nx = grid_.neighbour_parts(0, ev[i].cell[0]);
+  const int* ny = grid_.neighbour_parts(1, ev[i].cell[1]);
   if constexpr (D == 3) {
-    const int* nz = &nbr_idx[2][3 * ev[i].cc[2]];
+    const int* nz = grid_.neighbour_parts(2, ev[i].cell[2]);
     for (int oz = 0; oz < 3; ++oz)
       for (int oy = 0; oy < 3; ++oy) {
         const int b = ny[oy] + nz[oz];
-        __builtin_prefetch(&head[b + nx[0]]);
-        __builtin_prefetch(&head[b + nx[2]]);
+        __builtin_prefetch(grid_.head_address(b + nx[0]));
+        __builtin_prefetch(grid_.head_address(b + nx[2]));
       }
   } else {
     for (int oy = 0; oy < 3; ++oy) {
-      __builtin_prefetch(&head[ny[oy] + nx[0]]);
-      __builtin_prefetch(&head[ny[oy] + nx[2]]);
+      __builtin_prefetch(grid_.head_address(ny[oy] + nx[0]));
+      __builtin_prefetch(grid_.head_address(ny[oy] + nx[2]));
     }
   }
 }
@@ -75,23 +74,24 @@ template <int D>
 template <class F>
 inline void System<D>::for_each_event_cell(int i, F&& f) const {
   const Event& e = ev[i];
-  if (e.tcross <= e.tcol) {
-    const int k = e.cdir >> 1, up = e.cdir & 1;
-    int c1 = e.cc[k] + 2 * up - 1, c2 = e.cc[k] + 4 * up - 2;
+  if (e.t_crossing <= e.t_collision) {
+    const int nc = grid_.per_side();
+    const int k = e.crossing_dir >> 1, up = e.crossing_dir & 1;
+    int c1 = e.cell[k] + 2 * up - 1, c2 = e.cell[k] + 4 * up - 2;
     c1 += nc * ((c1 < 0) - (c1 >= nc));
     c2 += nc * ((c2 < 0) - (c2 >= nc));
     int rest = 0;
-    for (int a = 0; a < D; ++a) rest += a == k ? 0 : cpart[a][e.cc[a]];
-    f(rest + cpart[k][c1]);
-    const int base = cpart[k][c2];
+    for (int a = 0; a < D; ++a) rest += a == k ? 0 : grid_.axis_part(a, e.cell[a]);
+    f(rest + grid_.axis_part(k, c1));
+    const int base = grid_.axis_part(k, c2);
     if constexpr (D == 3) {
       const int a0 = k == 0 ? 1 : 0, a1 = k == 2 ? 1 : 2;
-      const int* n0 = &nbr_idx[a0][3 * e.cc[a0]];
-      const int* n1 = &nbr_idx[a1][3 * e.cc[a1]];
+      const int* n0 = grid_.neighbour_parts(a0, e.cell[a0]);
+      const int* n1 = grid_.neighbour_parts(a1, e.cell[a1]);
       for (int p = 0; p < 3; ++p)
         for (int q = 0; q < 3; ++q) f(base + n1[p] + n0[q]);
     } else {
-      const int* n0 = &nbr_idx[1 - k][3 * e.cc[1 - k]];
+      const int* n0 = grid_.neighbour_parts(1 - k, e.cell[1 - k]);
       for (int q = 0; q < 3; ++q) f(base + n0[q]);
     }
   } else {
@@ -99,25 +99,18 @@ inline void System<D>::for_each_event_cell(int i, F&& f) const {
     int idx[D][3];
     double sh[D][3];
     neighbour_tables(i, idx, sh);
-    for_each_neighbour_cell(idx, sh, [&](int c, const double*) { f(c); });
+    CellGrid<D>::for_each_neighbour_cell(idx, sh, [&](int c, const double*) { f(c); });
   }
 }
 
 template <int D>
 template <bool Large>
-inline void System<D>::step(int i) {
-  Event& e = ev[i];
-  const double t = queue.key(i);
-  queue.pop_top();
-  // Request what the next event will touch, to overlap its memory latency with this one.
-  // Software pipeline: the next event's own records were requested when its bucket
-  // became current; now request its partner and the heads of the cells it will read.
-  // One real load per array (touch) first, then prefetches: prefetches alone measured no
-  // effect at all at N = 1e6 (and -8% one event deeper). Not because prefetches fail on a
-  // TLB miss: benchmarks/memory_probe.cpp shows they work across 4 kB pages on this CPU.
-  // Small systems (in cache) skip both: their cost is not worth it there (-2 to -5% at
-  // N = 1e4, +10 to +12% at N = 1e6).
-  const int nx = queue.peek();
+inline void System<D>::prefetch_next_event() {
+  // The next event's own records were requested when its bucket became current; request
+  // its partner and the heads of the cells it will read. Beyond the cache one real load
+  // per array (touch) goes first, then prefetches; in cache both are skipped (they cost
+  // more than they save there). See docs/engine-internals.md.
+  const int nx = queue_.peek();
   if (nx >= 0 && !Large) {
     const Event& en = ev[nx];
     __builtin_prefetch(&hot[en.partner & ~(en.partner >> 31)]);  // no branch
@@ -129,70 +122,43 @@ inline void System<D>::step(int i) {
     bool first = true;
     for_each_event_cell(nx, [&](int c) {
       if (first)
-        touch(&head[c]);
+        touch(grid_.head_address(c));
       else
-        __builtin_prefetch(&head[c]);
+        __builtin_prefetch(grid_.head_address(c));
       first = false;
     });
   }
-  ++cnt.events;
-  t_now = t;
-  if (e.tcross <= e.tcol) {
+}
+
+template <int D>
+template <bool Large>
+inline void System<D>::step(int i) {
+  Event& e = ev[i];
+  const double t = queue_.key(i);
+  queue_.pop_top();
+  prefetch_next_event<Large>();  // overlap its memory latency with this event
+  ++counters_.events;
+  tau_now_ = t;
+  if (e.t_crossing <= e.t_collision) {
     do_crossing(i, t);
   } else {
     const int j = e.partner;
-    if (hot[j].coll != e.pcoll) {
-      ++cnt.invalid_events;
+    if (hot[j].counter != e.partner_counter) {
+      ++counters_.invalid_events;
       sync(i, t);
       predict_full(i, t);
     } else {
       collide(i, j, t);
     }
   }
-  if ((cnt.events & 0xFFF) == 0) watchdog();
+  if ((counters_.events & 0xFFF) == 0) check_collapse();
 }
 
 template <int D>
-inline void System<D>::do_crossing(int i, double t) {
-  ++cnt.cell_crossings;
-  sync(i, t);
-  Event& e = ev[i];
-  const int k = e.cdir >> 1;
-  const bool up = e.cdir & 1;
-  Hot& h = hot[i];
-  const int old_c = cell_of(i);
-  int& ck = ev[i].cc[k];
-  // Snap onto the boundary just crossed (the same numbers crossing_time used), without
-  // branches on the direction: up into cell c + 1 (wall bnd[c + 1]), down into c - 1
-  // (wall bnd[c]), wrapping periodically.
-  {
-    int nck = ck + (up ? 1 : -1);
-    const int wrap_up = nck == nc, wrap_dn = nck < 0;
-    nck += nc * (wrap_dn - wrap_up);
-    ev[i].img[k] += wrap_up - wrap_dn;
-    ck = nck;
-    h.x[k] = bnd[nck + (up ? 0 : 1)];
-  }
-  cell_remove(i, old_c);
-  cell_insert(i, cell_of(i));
-  const bool valid = (e.partner < 0) | (hot[e.partner & ~(e.partner >> 31)].coll == e.pcoll);
-  if (!valid) {
-    predict_full(i, t);
-    return;
-  }
-  // Scan only the newly exposed slab: offset +1 (up) or -1 (down) along axis k.
-  int idx[D][3];
-  double sh[D][3];
-  neighbour_tables(i, idx, sh);
-  const int o = up ? 2 : 0;
-  double best_dt = e.tcol - t;  // +inf when there is no partner
-  int best_j = -1;
-  // Gather the slab's non-empty cells and prefetch their first particles, then scan.
-  // (gather_cell's steps, written out: through the helper with a shift temporary this
-  // path measured 6% slower at packing 0.1.)
-  constexpr int NS = D == 3 ? 9 : 3;
-  int first[NS + 1];
-  double shift[NS][D];
+inline int System<D>::gather_slab(int k, int o, const int idx[D][3], const double sh[D][3],
+                                  int* first, double (*shift)[D]) const {
+  // gather_cell's steps written out: through it, with a shift temporary, this path is
+  // slower (docs/engine-internals.md).
   int m = 0;
   if constexpr (D == 3) {
     static constexpr int kOther[3][2] = {{1, 2}, {0, 2}, {0, 1}};
@@ -200,7 +166,7 @@ inline void System<D>::do_crossing(int i, double t) {
     for (int p = 0; p < 3; ++p) {
       for (int q = 0; q < 3; ++q) {
         const int c = idx[k][o] + idx[ax[1]][p] + idx[ax[0]][q];
-        const int hh = head[c];
+        const int hh = grid_.head(c);
         first[m] = hh;
         shift[m][k] = sh[k][o];
         shift[m][ax[1]] = sh[ax[1]][p];
@@ -213,7 +179,7 @@ inline void System<D>::do_crossing(int i, double t) {
     const int a = 1 - k;
     for (int q = 0; q < 3; ++q) {
       const int c = idx[k][o] + idx[a][q];
-      const int hh = head[c];
+      const int hh = grid_.head(c);
       first[m] = hh;
       shift[m][k] = sh[k][o];
       shift[m][a] = sh[a][q];
@@ -222,15 +188,81 @@ inline void System<D>::do_crossing(int i, double t) {
     }
   }
   first[m] = -1;  // end marker for the scan
+  return m;
+}
+
+template <int D>
+inline void System<D>::do_crossing(int i, double t) {
+  ++counters_.cell_crossings;
+  sync(i, t);
+  Event& e = ev[i];
+  const int k = e.crossing_dir >> 1;
+  const bool up = e.crossing_dir & 1;
+  Hot& h = hot[i];
+  const int old_c = cell_of(i);
+  int& ck = ev[i].cell[k];
+  // Snap onto the wall just crossed (the same numbers crossing_time used), without
+  // branches on the direction: up into cell c + 1 (wall c + 1), down into c - 1 (wall c),
+  // wrapping periodically.
+  {
+    const int nc = grid_.per_side();
+    int nck = ck + (up ? 1 : -1);
+    const int wrap_up = nck == nc, wrap_dn = nck < 0;
+    nck += nc * (wrap_dn - wrap_up);
+    ev[i].image[k] += wrap_up - wrap_dn;
+    ck = nck;
+    h.x[k] = grid_.wall(nck + (up ? 0 : 1));
+  }
+  grid_.remove(i, old_c, links());
+  grid_.insert(i, cell_of(i), links());
+  const bool valid =
+      (e.partner < 0) | (hot[e.partner & ~(e.partner >> 31)].counter == e.partner_counter);
+  if (!valid) {
+    predict_full(i, t);
+    return;
+  }
+  // The stored best collision is still valid: scan only the newly exposed slab.
+  int idx[D][3];
+  double sh[D][3];
+  neighbour_tables(i, idx, sh);
+  double best_dt = e.t_collision - t;  // +inf when there is no partner
+  int best_j = -1;
+  constexpr int NS = D == 3 ? 9 : 3;
+  int first[NS + 1];
+  double shift[NS][D];
+  gather_slab(k, up ? 2 : 0, idx, sh, first, shift);
   scan_cells(h, first, shift, true, t, best_dt, best_j);
-  ++cnt.slab_scans;
+  ++counters_.slab_scans;
   if (best_j >= 0) {
-    e.tcol = t + best_dt;
+    e.t_collision = t + best_dt;
     e.partner = best_j;
-    e.pcoll = hot[best_j].coll;
+    e.partner_counter = hot[best_j].counter;
   }
   crossing_time(i);
-  queue.insert(i, std::min(e.tcol, e.tcross));  // i was popped
+  queue_.insert(i, std::min(e.t_collision, e.t_crossing));  // i was popped
+}
+
+template <int D>
+inline bool System<D>::contact(const Hot& a, const Hot& b, double* unit, double& rn,
+                               double& gn) const {
+  // r = x_j - (x_i - shift) and g = v_j - v_i with exactly the arithmetic of scan_cells,
+  // so "approaching" (r.g < 0) is decided identically here and in the prediction: a
+  // popped overlapping pair can never loop at one instant.
+  const double L = box_;
+  double r2 = 0, bb = 0;
+  for (int k = 0; k < D; ++k) {
+    const double d0 = b.x[k] - a.x[k];
+    const double sk = d0 > 0.5 * L ? -L : (d0 < -0.5 * L ? L : 0.0);
+    unit[k] = b.x[k] - (a.x[k] - sk);
+    bb += unit[k] * (b.v[k] - a.v[k]);
+  }
+  for (int k = 0; k < D; ++k) r2 += unit[k] * unit[k];
+  if (!(bb < 0)) return false;
+  rn = std::sqrt(r2);
+  for (int k = 0; k < D; ++k) unit[k] /= rn;
+  gn = bb / rn;  // sigma-hat . g_ij of Eq. (2.1): negative
+  if (!(gn < 0)) gn = -std::numeric_limits<double>::min();
+  return true;
 }
 
 template <int D>
@@ -239,42 +271,20 @@ inline void System<D>::collide(int i, int j, double t) {
   sync(j, t);
   Hot& a = hot[i];
   Hot& b = hot[j];
-  // r = x_j - (x_i - shift) and g = v_j - v_i with exactly the arithmetic of scan_cells,
-  // so "approaching" (r.g < 0) is decided identically here and in the prediction: a
-  // popped overlapping pair can never loop at one instant.
-  double r[D], g[D], r2 = 0, bb = 0;
-  for (int k = 0; k < D; ++k) {
-    const double d0 = b.x[k] - a.x[k];
-    const double sk = d0 > 0.5 * L ? -L : (d0 < -0.5 * L ? L : 0.0);
-    r[k] = b.x[k] - (a.x[k] - sk);
-    g[k] = b.v[k] - a.v[k];
-    bb += r[k] * g[k];
-  }
-  for (int k = 0; k < D; ++k) r2 += r[k] * r[k];
-  if (!(bb < 0)) {
+  double r[D], rn, gn;  // unit vector from i to j, distance, normal relative velocity
+  if (!contact(a, b, r, rn, gn)) {
     // Round-off: no longer approaching. Nothing happens; re-predict i.
-    ++cnt.receding_skip;
+    ++counters_.receding_skip;
     predict_full(i, t);
     return;
   }
-  const double rn = std::sqrt(r2);
-  for (int k = 0; k < D; ++k) r[k] /= rn;  // unit vector from i to j
-  // sigma-hat . g_ij of Eq. (2.1) (sigma-hat from j to i, g_ij = v_i - v_j): negative.
-  double gn = bb / rn;
-  if (!(gn < 0)) gn = -std::numeric_limits<double>::min();
-  const int si = a.coll & 1u, sj = b.coll & 1u;
-  const double mi = mass[si], mj = mass[sj];
-  double al = P.alpha[si][sj];
-  if (force_elastic) al = 1.0;
-  {  // TC model, branch-free (it fires rarely, but the partner test is unpredictable)
-    const double tcl = P.tc * lambda;
-    const bool tc_el = (al < 1.0) & (P.tc > 0) &
-                       ((t - ev[i].tlc < tcl) | (t - ev[j].tlc < tcl));
-    al = tc_el ? 1.0 : al;
-    cnt.tc_elastic += tc_el;
-  }
-  const double mu = mi * mj / (mi + mj);
-  const double J = (1.0 + al) * mu * gn;  // momentum transfer (negative)
+  const int si = a.counter & 1u, sj = b.counter & 1u;
+  const double mi = mass_[si], mj = mass_[sj];
+  double al = force_elastic_ ? 1.0 : params_.alpha[si][sj];
+  bool tc_elastic;
+  al = tc_model_.restitution(al, t, ev[i].t_last_collision, ev[j].t_last_collision,
+                             clock_.lambda(), tc_elastic);
+  counters_.tc_elastic += tc_elastic;
   double ei_old = 0, ej_old = 0, ei_new = 0, ej_new = 0;
   const bool mixed = si != sj;
   if (mixed) {
@@ -283,21 +293,16 @@ inline void System<D>::collide(int i, int j, double t) {
       ej_old += b.v[k] * b.v[k];
     }
   }
-  const double fi = J / mi, fj = J / mj;
-  for (int k = 0; k < D; ++k) {  // r points from i to j, i.e. along -sigma-hat
-    a.v[k] += fi * r[k];
-    b.v[k] -= fj * r[k];
-  }
-  a.coll += 2;
-  b.coll += 2;
-  ev[i].tlc = t;
-  ev[j].tlc = t;
-  ++cnt.collisions;
-  virial += -J * rn * lambda;
-  // Fluid kinetic energy and the s clock.
-  double dE = 0;
+  const double J = apply_collision_rule<D>(a.v, b.v, r, gn, mi, mj, al);
+  a.counter += 2;
+  b.counter += 2;
+  ev[i].t_last_collision = t;
+  ev[j].t_last_collision = t;
+  ++counters_.collisions;
+  virial_ += -J * rn * clock_.lambda();
+  double dE = 0;  // fluid kinetic energy change
   if (!mixed) {
-    if (si == 0 && al < 1.0) dE = -0.5 * mu * (1.0 - al * al) * gn * gn;  // Sec. 2
+    if (si == 0 && al < 1.0) dE = collision_energy_change(mi, mj, al, gn);
   } else {
     for (int k = 0; k < D; ++k) {
       ei_new += a.v[k] * a.v[k];
@@ -306,48 +311,33 @@ inline void System<D>::collide(int i, int j, double t) {
     dE = si == 0 ? 0.5 * mi * (ei_new - ei_old) : 0.5 * mj * (ej_new - ej_old);
   }
   if (dE != 0.0) {
-    s_acc += rate * (t - t_rate);
-    t_rate = t;
-    E_fluid += dE;
-    update_rate();
+    fluid_energy_ += dE;
+    clock_.energy_changed(t, fluid_energy_);
   }
   Gathered gi, gj;
   gather(i, gi);
   gather(j, gj);
   predict_gathered(i, t, gi);
   predict_gathered<true>(j, t, gj);
-  if (rescale_every > 0 && cnt.collisions - last_rescale_coll >= (uint64_t)rescale_every) {
-    last_rescale_coll = cnt.collisions;
-    double T0 = lambda * lambda * 2.0 * E_fluid / (D * (double)P.n_fluid);
-    if (!(T0 > 0) || !std::isfinite(T0)) throw CollapseError("fluid temperature is zero");
-    accum_log += std::log(T0 / rescale_T);
-    scale_velocities(std::sqrt(rescale_T / T0));
-  }
-  if (cnt.collisions - last_renorm_coll >= (uint64_t)renorm_every * (uint64_t)N) {
-    last_renorm_coll = cnt.collisions;
-    renormalise();
-  }
+  after_collision();
 }
 
 template <int D>
-inline void System<D>::watchdog() {
-  // Collapse: collisions per particle per unit s far beyond anything a fluid can do.
-  uint64_t de = cnt.events - wd_events;
-  if (de < (uint64_t)(16 * (uint64_t)N)) return;
-  double s = s_now();
-  double dcoll = 2.0 * (double)(cnt.collisions - wd_coll) / N;
-  double ds = s - wd_s;
-  if (!std::isfinite(s) || !std::isfinite(t_now))
-    throw CollapseError("time or s clock is no longer finite");
-  if (dcoll > 1.0 && dcoll > P.collapse_ratio * ds)
-    throw CollapseError("inelastic collapse: " + std::to_string(dcoll) +
-                        " collisions per particle while s advanced by " + std::to_string(ds) +
-                        "; use a larger tc_model or alpha closer to 1");
-  if (dcoll == 0.0 && ds == 0.0)
-    throw CollapseError("no progress: neither collisions nor time advance");
-  wd_events = cnt.events;
-  wd_coll = cnt.collisions;
-  wd_s = s;
+inline void System<D>::after_collision() {
+  if (rescale_every_ > 0 &&
+      counters_.collisions - last_rescale_collisions_ >= (uint64_t)rescale_every_) {
+    last_rescale_collisions_ = counters_.collisions;
+    const double lambda = clock_.lambda();
+    double T0 = lambda * lambda * 2.0 * fluid_energy_ / (D * (double)params_.n_fluid);
+    if (!(T0 > 0) || !std::isfinite(T0)) throw CollapseError("fluid temperature is zero");
+    accum_log_ += std::log(T0 / rescale_T_);
+    scale_velocities(std::sqrt(rescale_T_ / T0));
+  }
+  if (counters_.collisions - last_renormalise_collisions_ >=
+      (uint64_t)renormalise_every_ * (uint64_t)n_) {
+    last_renormalise_collisions_ = counters_.collisions;
+    renormalise();
+  }
 }
 
 }  // namespace edmd

@@ -8,43 +8,43 @@ namespace edmd {
 template <int D>
 inline double System<D>::temperature() const {
   double e = 0;
-  for (int i = 0; i < P.n_fluid; ++i) {
+  for (int i = 0; i < params_.n_fluid; ++i) {
     double v2 = 0;
     for (int k = 0; k < D; ++k) v2 += hot[i].v[k] * hot[i].v[k];
     e += v2;
   }
-  return lambda * lambda * mass[0] * e / (D * (double)P.n_fluid);
+  return clock_.lambda() * clock_.lambda() * mass_[0] * e / (D * (double)params_.n_fluid);
 }
 
 template <int D>
 inline double System<D>::species_temperature(int s) const {
   double e = 0;
   int cnt_s = 0;
-  for (int i = 0; i < N; ++i) {
-    if ((int)(hot[i].coll & 1u) != s) continue;
+  for (int i = 0; i < n_; ++i) {
+    if ((int)(hot[i].counter & 1u) != s) continue;
     double v2 = 0;
     for (int k = 0; k < D; ++k) v2 += hot[i].v[k] * hot[i].v[k];
     e += v2;
     ++cnt_s;
   }
   if (cnt_s == 0) return std::nan("");
-  return lambda * lambda * mass[s] * e / (D * (double)cnt_s);
+  return clock_.lambda() * clock_.lambda() * mass_[s] * e / (D * (double)cnt_s);
 }
 
 template <int D>
 inline double System<D>::min_gap_ratio() const {
   double best = kInf;
-  for (int i = 0; i < N; ++i) {
+  for (int i = 0; i < n_; ++i) {
     double xi[D];
-    pos_at(i, t_now, xi);
+    pos_at(i, tau_now_, xi);
     int idx[D][3];
     double sh[D][3];
     neighbour_tables(i, idx, sh);
-    for_each_neighbour_cell(idx, sh, [&](int c, const double* s) {
-      for (int j = head[c]; j >= 0; j = hot[j].next) {
+    CellGrid<D>::for_each_neighbour_cell(idx, sh, [&](int c, const double* s) {
+      for (int j = grid_.head(c); j >= 0; j = hot[j].cell_next) {
         if (j <= i) continue;
         double xj[D], r2 = 0;
-        pos_at(j, t_now, xj);
+        pos_at(j, tau_now_, xj);
         for (int k = 0; k < D; ++k) {
           double d = xj[k] + s[k] - xi[k];
           r2 += d * d;
@@ -58,30 +58,31 @@ inline double System<D>::min_gap_ratio() const {
 }
 
 template <int D>
-inline void System<D>::unwrapped_positions_at(double t, const int* idx, int m, double* out) const {
+inline void System<D>::tracer_positions(const int* idx, int m, double* out) const {
   for (int a = 0; a < m; ++a) {
     int i = where[idx[a]];
     double x[D];
-    pos_at(i, t, x);
-    for (int k = 0; k < D; ++k) out[(size_t)a * D + k] = x[k] + L * (double)ev[i].img[k];
+    pos_at(i, tau_sample_, x);
+    for (int k = 0; k < D; ++k) out[(size_t)a * D + k] = x[k] + box_ * (double)ev[i].image[k];
   }
 }
 
 template <int D>
 inline void System<D>::velocities_of(const int* idx, int m, double* out) const {
   for (int a = 0; a < m; ++a)
-    for (int k = 0; k < D; ++k) out[(size_t)a * D + k] = lambda * hot[where[idx[a]]].v[k];
+    for (int k = 0; k < D; ++k) out[(size_t)a * D + k] = clock_.lambda() * hot[where[idx[a]]].v[k];
 }
 
 template <int D>
-inline void System<D>::positions_at(double t, double* out) const {
-  for (int i = 0; i < N; ++i) {
+inline void System<D>::positions(bool at_sample, double* out) const {
+  const double t = at_sample ? tau_sample_ : tau_now_;
+  for (int i = 0; i < n_; ++i) {
     double x[D];
     pos_at(i, t, x);
     for (int k = 0; k < D; ++k) {
       double y = x[k];
-      if (y >= L) y -= L;
-      if (y < 0) y += L;
+      if (y >= box_) y -= box_;
+      if (y < 0) y += box_;
       out[(size_t)ident[i] * D + k] = y;
     }
   }
@@ -89,20 +90,21 @@ inline void System<D>::positions_at(double t, double* out) const {
 
 template <int D>
 inline void System<D>::all_velocities(double* out) const {
-  for (int i = 0; i < N; ++i)
-    for (int k = 0; k < D; ++k) out[(size_t)ident[i] * D + k] = lambda * hot[i].v[k];
+  for (int i = 0; i < n_; ++i)
+    for (int k = 0; k < D; ++k) out[(size_t)ident[i] * D + k] = clock_.lambda() * hot[i].v[k];
 }
 
 template <int D>
-inline void System<D>::monitors_at(double t, double& transverse, double& sk) const {
-  const double kk = 2.0 * M_PI / L;
+inline void System<D>::monitors(double& transverse, double& sk) const {
+  const double t = tau_sample_;
+  const double kk = 2.0 * M_PI / box_;
   // For each axis a: J_b = sum m v_b e^{i k x_a}, rho = sum e^{i k x_a}.
   double jr[D][D] = {}, ji[D][D] = {}, rr[D] = {}, ri[D] = {};
   double norm = 0;
-  for (int i = 0; i < N; ++i) {
+  for (int i = 0; i < n_; ++i) {
     double x[D];
     pos_at(i, t, x);
-    double m = mass[hot[i].coll & 1u];
+    double m = mass_[hot[i].counter & 1u];
     double v2 = 0;
     for (int k = 0; k < D; ++k) v2 += hot[i].v[k] * hot[i].v[k];
     norm += m * m * v2;
@@ -124,23 +126,27 @@ inline void System<D>::monitors_at(double t, double& transverse, double& sk) con
       if (b != a) num += jr[a][b] * jr[a][b] + ji[a][b] * ji[a][b];
   }
   transverse = norm > 0 ? num / ((D - 1) * norm) : std::nan("");
-  sk = s / (D * (double)N);
+  sk = s / (D * (double)n_);
 }
 
+// Checkpoint layout (unchanged since the format's first version, magic 0x45444d4431 + D):
+// magic, N, L, cells per side, the Hot records, the Event records, the cell heads, ident,
+// 13 doubles, 7 integers, the watchdog's s, the counters.
 template <int D>
 inline std::string System<D>::state() const {
   std::string out;
   auto put = [&](const void* p, size_t nbytes) { out.append((const char*)p, nbytes); };
-  uint64_t magic = 0x45444d4431ULL + (uint64_t)D, n = (uint64_t)N;
+  const int nc = grid_.per_side();
+  uint64_t magic = 0x45444d4431ULL + (uint64_t)D, n = (uint64_t)n_;
   put(&magic, 8);
   put(&n, 8);
-  put(&L, 8);
+  put(&box_, 8);
   put(&nc, sizeof(nc));
   static_assert(sizeof(Hot) == 8 * (2 * D + 1) + 8, "Hot is written raw: it must have no padding");
   put(hot.data(), sizeof(Hot) * hot.size());
   // Field by field in the struct's own layout, padding (2D: 8 bytes) written as zeros: the
   // padding of the live records is indeterminate and would make equal states differ.
-  static_assert(offsetof(Event, img) + sizeof(Event::img) == 40 + 8 * D,
+  static_assert(offsetof(Event, image) + sizeof(Event::image) == 40 + 8 * D,
                 "a new Event field must be added to state() and set_state()");
   out.reserve(out.size() + sizeof(Event) * ev.size());
   for (const Event& e : ev) {
@@ -148,30 +154,39 @@ inline std::string System<D>::state() const {
     auto field = [&](size_t offset, const void* p, size_t nbytes) {
       std::memcpy(rec + offset, p, nbytes);
     };
-    field(offsetof(Event, tcol), &e.tcol, sizeof e.tcol);
-    field(offsetof(Event, tcross), &e.tcross, sizeof e.tcross);
-    field(offsetof(Event, tlc), &e.tlc, sizeof e.tlc);
+    field(offsetof(Event, t_collision), &e.t_collision, sizeof e.t_collision);
+    field(offsetof(Event, t_crossing), &e.t_crossing, sizeof e.t_crossing);
+    field(offsetof(Event, t_last_collision), &e.t_last_collision, sizeof e.t_last_collision);
     field(offsetof(Event, partner), &e.partner, sizeof e.partner);
-    field(offsetof(Event, pcoll), &e.pcoll, sizeof e.pcoll);
-    field(offsetof(Event, cdir), &e.cdir, sizeof e.cdir);
-    field(offsetof(Event, cprev), &e.cprev, sizeof e.cprev);
-    field(offsetof(Event, cc), e.cc, sizeof e.cc);
-    field(offsetof(Event, img), e.img, sizeof e.img);
+    field(offsetof(Event, partner_counter), &e.partner_counter, sizeof e.partner_counter);
+    field(offsetof(Event, crossing_dir), &e.crossing_dir, sizeof e.crossing_dir);
+    field(offsetof(Event, cell_prev), &e.cell_prev, sizeof e.cell_prev);
+    field(offsetof(Event, cell), e.cell, sizeof e.cell);
+    field(offsetof(Event, image), e.image, sizeof e.image);
     put(rec, sizeof rec);
   }
-  put(head.data(), 4 * head.size());
+  put(grid_.heads(), 4 * (size_t)grid_.count());
   put(ident.data(), 4 * ident.size());
-  double sc[] = {t_now, lambda, tphys_anchor, tau_anchor, s_acc, t_rate, rate, E_fluid,
-                 rescale_T, t_sample, P.tc, virial, accum_log};
+  double sc[13];
+  sc[0] = tau_now_;
+  clock_.save(sc + 1);  // lambda, anchors, s anchor, its tau, rate
+  sc[7] = fluid_energy_;
+  sc[8] = rescale_T_;
+  sc[9] = tau_sample_;
+  sc[10] = tc_model_.time();
+  sc[11] = virial_;
+  sc[12] = accum_log_;
   put(sc, sizeof(sc));
-  long long ic[] = {rescale_every, (long long)last_rescale_coll, (long long)last_renorm_coll,
-                    (long long)wd_coll, (long long)wd_events, force_elastic ? 1LL : 0LL,
-                    (long long)sort_every};
+  long long ic[] = {rescale_every_, (long long)last_rescale_collisions_,
+                    (long long)last_renormalise_collisions_,
+                    (long long)watchdog_.collisions_at_check(),
+                    (long long)watchdog_.events_at_check(), force_elastic_ ? 1LL : 0LL,
+                    (long long)sort_every_};
   put(ic, sizeof(ic));
-  double wds = wd_s;
+  double wds = watchdog_.s_at_check();
   put(&wds, 8);
   static_assert(std::has_unique_object_representations_v<Counters>, "Counters: no padding");
-  put(&cnt, sizeof(cnt));
+  put(&counters_, sizeof(counters_));
   return out;
 }
 
@@ -190,43 +205,40 @@ inline void System<D>::set_state(const std::string& in) {
   get(&n, 8);
   get(&Lr, 8);
   get(&ncr, sizeof(ncr));
-  if (magic != 0x45444d4431ULL + (uint64_t)D || n != (uint64_t)N || Lr != L || ncr != nc)
+  if (magic != 0x45444d4431ULL + (uint64_t)D || n != (uint64_t)n_ || Lr != box_ ||
+      ncr != grid_.per_side())
     throw std::invalid_argument("checkpoint state does not match this system "
                                 "(dimension, particle number, box or cells differ)");
   get(hot.data(), sizeof(Hot) * hot.size());
   get(ev.data(), sizeof(Event) * ev.size());
-  get(head.data(), 4 * head.size());
+  get(grid_.heads(), 4 * (size_t)grid_.count());
   get(ident.data(), 4 * ident.size());
-  for (int i = 0; i < N; ++i) {
-    if (ident[i] < 0 || ident[i] >= N) throw std::invalid_argument("checkpoint state is corrupt");
+  for (int i = 0; i < n_; ++i) {
+    if (ident[i] < 0 || ident[i] >= n_) throw std::invalid_argument("checkpoint state is corrupt");
     where[ident[i]] = i;
   }
   double sc[13];
   get(sc, sizeof(sc));
-  t_now = sc[0];
-  lambda = sc[1];
-  tphys_anchor = sc[2];
-  tau_anchor = sc[3];
-  s_acc = sc[4];
-  t_rate = sc[5];
-  rate = sc[6];
-  E_fluid = sc[7];
-  rescale_T = sc[8];
-  t_sample = sc[9];
-  P.tc = sc[10];
-  virial = sc[11];
-  accum_log = sc[12];
+  tau_now_ = sc[0];
+  clock_.load(sc + 1);
+  fluid_energy_ = sc[7];
+  rescale_T_ = sc[8];
+  tau_sample_ = sc[9];
+  tc_model_.set_time(sc[10]);
+  virial_ = sc[11];
+  accum_log_ = sc[12];
   long long ic[7];
   get(ic, sizeof(ic));
-  rescale_every = ic[0];
-  last_rescale_coll = (uint64_t)ic[1];
-  last_renorm_coll = (uint64_t)ic[2];
-  wd_coll = (uint64_t)ic[3];
-  wd_events = (uint64_t)ic[4];
-  force_elastic = ic[5] != 0;
-  sort_every = (int)ic[6];
+  rescale_every_ = ic[0];
+  last_rescale_collisions_ = (uint64_t)ic[1];
+  last_renormalise_collisions_ = (uint64_t)ic[2];
+  const uint64_t wd_collisions = (uint64_t)ic[3], wd_events = (uint64_t)ic[4];
+  force_elastic_ = ic[5] != 0;
+  sort_every_ = (int)ic[6];
+  double wd_s;
   get(&wd_s, 8);
-  get(&cnt, sizeof(cnt));
+  watchdog_.restore(wd_events, wd_collisions, wd_s);
+  get(&counters_, sizeof(counters_));
   if (off != in.size()) throw std::invalid_argument("checkpoint state has trailing bytes");
   // The queue is rebuilt from the saved keys; its pop order depends only on them.
   build_queue(false);
@@ -234,9 +246,8 @@ inline void System<D>::set_state(const std::string& in) {
 
 template <int D>
 inline size_t System<D>::bytes() const {
-  return hot.capacity() * sizeof(Hot) + ev.capacity() * sizeof(Event) +
-         head.capacity() * 4 +
-         ident.capacity() * 4 + where.capacity() * 4 + queue.bytes();
+  return hot.capacity() * sizeof(Hot) + ev.capacity() * sizeof(Event) + grid_.bytes() +
+         ident.capacity() * 4 + where.capacity() * 4 + queue_.bytes();
 }
 
 }  // namespace edmd

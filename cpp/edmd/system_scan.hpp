@@ -5,47 +5,6 @@
 namespace edmd {
 
 template <int D>
-inline void System<D>::neighbour_tables(int i, int idx[D][3], double sh[D][3]) const {
-  for (int k = 0; k < D; ++k) {
-    const int c3 = 3 * ev[i].cc[k];
-    for (int o = 0; o < 3; ++o) {
-      idx[k][o] = nbr_idx[k][c3 + o];
-      sh[k][o] = nbr_sh[c3 + o];
-    }
-  }
-}
-
-template <int D>
-template <class F>
-inline void System<D>::for_each_neighbour_cell(const int idx[D][3], const double sh[D][3],
-                                                F&& f) const {
-  double s[D];
-  if constexpr (D == 3) {
-    for (int oz = 0; oz < 3; ++oz) {
-      s[2] = sh[2][oz];
-      int bz = idx[2][oz];
-      for (int oy = 0; oy < 3; ++oy) {
-        s[1] = sh[1][oy];
-        int by = bz + idx[1][oy];
-        for (int ox = 0; ox < 3; ++ox) {
-          s[0] = sh[0][ox];
-          f(by + idx[0][ox], s);
-        }
-      }
-    }
-  } else {
-    for (int oy = 0; oy < 3; ++oy) {
-      s[1] = sh[1][oy];
-      int by = idx[1][oy];
-      for (int ox = 0; ox < 3; ++ox) {
-        s[0] = sh[0][ox];
-        f(by + idx[0][ox], s);
-      }
-    }
-  }
-}
-
-template <int D>
 inline void System<D>::roots(const Kept& K, int nk, double& bd, int& bj) {
   for (int u = 0; u < nk; ++u) {
     const double cq = K.c[u];
@@ -68,8 +27,8 @@ inline void System<D>::scan_cells_t(const Hot& hi, const int* first, const doubl
     xi[k] = hi.x[k];
     vi[k] = hi.v[k];
   }
-  const double s00 = sig2[0][0];
-  const int si = hi.coll & 1u;
+  const double s00 = sigma2_[0][0];
+  const int si = hi.counter & 1u;
   const double lim = -2.0 * best_dt;
   double bd = best_dt;
   int bj = best_j;
@@ -91,7 +50,7 @@ inline void System<D>::scan_cells_t(const Hot& hi, const int* first, const doubl
       rr += r * r;
       gg += g * g;
     }
-    const double cq = rr - (Multi ? sig2[si][hj.coll & 1u] : s00);
+    const double cq = rr - (Multi ? sigma2_[si][hj.counter & 1u] : s00);
     const double disc = b * b - gg * cq;
     // Approaching, hitting (or overlapping) and possibly before the best time so far
     // (t >= c / (-2b)). i itself has r = g = 0, so b = 0 rejects it.
@@ -102,7 +61,7 @@ inline void System<D>::scan_cells_t(const Hot& hi, const int* first, const doubl
     K.j[nk] = j;
     nk += ok;
     // Next candidate: the list's next, or the first of the next cell (-1 after the last).
-    const int nx = hj.next;
+    const int nx = hj.cell_next;
     const int end = nx < 0;
     a += end;
     j = end ? first[a] : nx;  // -1 after the last cell
@@ -119,7 +78,7 @@ inline void System<D>::scan_cells_t(const Hot& hi, const int* first, const doubl
 template <int D>
 inline void System<D>::scan_cells(const Hot& hi, const int* first, const double (*shift)[D],
                        bool shifted, double t, double& best_dt, int& best_j) const {
-  if (multi) {
+  if (has_impurities_) {
     if (shifted)
       scan_cells_t<true, true>(hi, first, shift, t, best_dt, best_j);
     else
@@ -133,13 +92,6 @@ inline void System<D>::scan_cells(const Hot& hi, const int* first, const double 
 }
 
 template <int D>
-inline bool System<D>::interior(int i) const {
-  bool in = true;
-  for (int k = 0; k < D; ++k) in &= (unsigned)(ev[i].cc[k] - 1) < (unsigned)(nc - 2);
-  return in;
-}
-
-template <int D>
 inline void System<D>::crossing_time(int i) {
   const Hot& h = hot[i];
   double best = kInf;
@@ -147,15 +99,15 @@ inline void System<D>::crossing_time(int i) {
   for (int k = 0; k < D; ++k) {
     const double v = h.v[k];
     const int up = v > 0;
-    double tk = (bnd[ev[i].cc[k] + up] - h.x[k]) / v;
+    double tk = (grid_.wall(ev[i].cell[k] + up) - h.x[k]) / v;
     tk = tk > 0 ? tk : 0.0;
     tk = v != 0.0 ? tk : kInf;
     const int lt = tk < best;
     best = std::min(tk, best);
     dir += (2 * k + up - dir) * lt;  // select without a branch
   }
-  ev[i].tcross = h.t + best;
-  ev[i].cdir = dir;
+  ev[i].t_crossing = h.t + best;
+  ev[i].crossing_dir = dir;
 }
 
 template <int D>
@@ -163,7 +115,7 @@ inline void System<D>::gather(int i, Gathered& g) const {
   int idx[D][3];
   double sh[D][3];
   neighbour_tables(i, idx, sh);
-  g.shifted = !interior(i);
+  g.shifted = !grid_.interior(ev[i].cell);
   if (g.shifted)
     gather_t<true>(idx, sh, g);
   else
@@ -174,7 +126,7 @@ template <int D>
 template <bool Shifted>
 inline void System<D>::gather_cell(int c, const double* s, int* first, double (*shift)[D],
                         int& m) const {
-  const int h = head[c];
+  const int h = grid_.head(c);
   first[m] = h;
   if constexpr (Shifted)
     for (int k = 0; k < D; ++k) shift[m][k] = s[k];
@@ -186,7 +138,7 @@ template <int D>
 template <bool Shifted>
 inline void System<D>::gather_t(const int idx[D][3], const double sh[D][3], Gathered& g) const {
   int m = 0;
-  for_each_neighbour_cell(idx, sh, [&](int c, const double* s) {
+  CellGrid<D>::for_each_neighbour_cell(idx, sh, [&](int c, const double* s) {
     gather_cell<Shifted>(c, s, g.first, g.shift, m);
   });
   g.first[m] = -1;  // end marker for the scan
@@ -202,19 +154,19 @@ inline void System<D>::predict_gathered(int i, double t, const Gathered& g) {
   scan_cells(hi, g.first, g.shift, g.shifted, t, best_dt, best_j);
   Event& e = ev[i];
   if (best_j >= 0) {
-    e.tcol = t + best_dt;
+    e.t_collision = t + best_dt;
     e.partner = best_j;
-    e.pcoll = hot[best_j].coll;
+    e.partner_counter = hot[best_j].counter;
   } else {
-    e.tcol = kInf;
+    e.t_collision = kInf;
     e.partner = -1;
   }
   crossing_time(i);
-  ++cnt.full_scans;
+  ++counters_.full_scans;
   if constexpr (queued)
-    queue.update(i, std::min(e.tcol, e.tcross));
+    queue_.update(i, std::min(e.t_collision, e.t_crossing));
   else
-    queue.insert(i, std::min(e.tcol, e.tcross));
+    queue_.insert(i, std::min(e.t_collision, e.t_crossing));
 }
 
 template <int D>
