@@ -14,17 +14,13 @@ find_package(pybind11 CONFIG REQUIRED)
 file(GLOB EDMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cpp/edmd/*.cpp)
 pybind11_add_module(_core MODULE ${EDMD_SOURCES})
 target_include_directories(_core PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/cpp/edmd)
-# -fno-trapping-math lets the compiler turn floating-point selects into branch-free code
-# (the engine never enables floating-point traps). -ffp-contract=off: no fused multiply-add
-# behind the code's back. The collision test must compute "approaching" exactly as the
-# prediction did; with FMA contraction the two places rounded differently, and a collapsing
-# cluster (alpha = 0.05, no TC model) livelocked on one pair: 15902 "receding" skips at one
-# instant. Without contraction a -march=native and a portable build give bit-identical
-# trajectories, at no measured cost.
+# -fno-trapping-math: floating-point selects may become branch-free (no traps are enabled).
+# -ffp-contract=off: no fused multiply-add, so the collision test rounds exactly as the
+# prediction did and native and portable builds give bit-identical trajectories
+# (docs/engine-internals.md).
 target_compile_options(_core PRIVATE -O3 -fno-math-errno -fno-trapping-math -ffp-contract=off)
 # The engine is compiled where it runs (pip install . builds from source), so by default it
-# uses the host's instruction set (AVX2: 2-5% more collisions per second, measured).
-# Turn off to build a wheel for other machines:
+# uses the host's instruction set. Turn off to build a wheel for other machines:
 #   pip install . -C cmake.define.GRANLMP_NATIVE=OFF
 option(GRANLMP_NATIVE "Compile the event-driven engine for the building machine's CPU" ON)
 if(GRANLMP_NATIVE)

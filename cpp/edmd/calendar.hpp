@@ -6,7 +6,7 @@
 //
 // Why a sorted array and not a heap: the bucket holds ~8 events; a pop from the array's end
 // is O(1) without a branch, while a heap's sift-down exits at a data-dependent level and
-// mispredicts there (measured: +7% collisions/s at N = 1e4, packing 0.1; +5% at 0.3).
+// mispredicts there (measured effect: docs/engine-internals.md).
 // An insertion is O(size), so a bucket that grows beyond kMaxSorted events (many events
 // at one time, e.g. a lattice with site planes on cell walls: a large share of all particles
 // cross at t = 0) turns into a binary min-heap until it is empty: the ascending order of the
@@ -41,8 +41,7 @@ class Calendar {
     now_.assign(n + 1, 0);
     nnow_ = 0;
     heap_mode_ = false;
-    // Worth it only when the queue's nodes do not stay in cache (measured: +6-9% at N = 1e6,
-    // -1% at N = 1e4).
+    // Worth it only when the queue's nodes do not stay in cache.
     lookahead_on_ = n >= kLookaheadMin;
     la_ = -1;
     la_started_ = false;

@@ -11,8 +11,8 @@
 
 namespace edmd {
 
-// A load whose value is unused: it holds the core until the line is in. In the event loop
-// at N = 1e6 one of these before the prefetches beat prefetches alone (see system_events).
+// A load whose value is unused: it holds the core until the line is in (the large-system
+// event pipeline issues one before its prefetches, docs/engine-internals.md).
 inline void touch(const void* p) { (void)*(const volatile char*)p; }
 
 template <class T>

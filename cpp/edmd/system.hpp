@@ -1,33 +1,29 @@
-// Event-driven MD of smooth inelastic hard spheres (D = 3) / disks (D = 2).
+// Event-driven MD of smooth inelastic hard spheres (D = 3) / disks (D = 2): System<D>, the
+// particle storage and the event loop. The concepts it is built from live in their own
+// headers: CellGrid (cell_grid.hpp), CollisionClock (collision_clock.hpp, the s clock and
+// the time anchors), the collision rule of Eq. (2.1) (collision_rule.hpp), the TC model
+// (tc_model.hpp), the collapse watchdog (watchdog.hpp) and the event queue (calendar.hpp).
+// docs/engine-internals.md describes the design and the measured effect of each choice.
 //
-// Algorithm (see shared/notes/edmd-algorithms.md):
+// Algorithm:
 //  * one scheduled event per particle (its best collision or its next cell crossing),
 //    validated lazily by the partner's collision counter;
-//  * O(1) Paul calendar queue (calendar.hpp), pop order a total order on (time, slot);
+//  * O(1) Paul calendar queue, pop order a total order on (time, slot);
 //  * cell list (width >= largest contact distance) with cell-crossing events; on a crossing
 //    only the newly exposed slab of cells is scanned while the stored best collision is
-//    still valid; cells in a blocked (4^3 / 8^2) layout, particle storage re-sorted by cell
-//    at every renormalisation for cache locality (ident/where map slots to particle ids);
+//    still valid; particle storage re-sorted by cell at every renormalisation for cache
+//    locality (ident/where map slots to particle ids);
 //  * lazy per-particle clocks: (x, v, t) per particle, free-streamed only when it takes
 //    part in an event; the hot record (x, v, t, counter, cell link) is one 64-byte line in
 //    3D, everything else touched per event is a second line (Event);
 //  * scans gather the non-empty neighbour cells first and prefetch, then test all pairs
-//    branch-free (approaching, hitting, cheap reject t >= c / (-2b) against the best time on
-//    entry) into a short kept list, then the cancellation-free root t = c/(-b + sqrt(b^2 - ac))
-//    of the kept pairs only;
+//    branch-free into a short kept list, then take the cancellation-free root
+//    t = c / (-b + sqrt(b^2 - ac)) of the kept pairs only;
 //  * software pipeline: while an event is processed, the next one's partner and the cell
-//    heads it will read (for a crossing: the slab beyond the new cell) are requested; beyond
-//    the last-level cache (large) one real load per array goes first, then prefetches
-//    (measured: prefetches alone gain nothing there; why is open, see README);
-//  * the collision rule is Eq. (2.1) of the paper with a restitution per species pair;
-//  * rescaled HCS mode: physical velocities are lambda * stored ones and the stored dynamics
-//    runs in tau with dt = dtau / lambda; a global velocity rescale is lambda *= f, O(1),
-//    event queue untouched (hard-sphere event order is invariant under a velocity scale);
-//    lambda is folded into the particles at each O(N) renormalisation (which also moves
-//    the time origin, removes round-off momentum and re-sums the energy);
-//  * TC model (Luding & McNamara 1998): a collision is elastic when either partner
-//    collided less than t_c ago; a watchdog throws CollapseError when collisions per
-//    particle per unit s explode or nothing advances.
+//    heads it will read are requested (deeper for systems beyond the last-level cache);
+//  * rescaled HCS mode: a global velocity rescale is O(1) through the clock's lambda, event
+//    queue untouched; lambda is folded into the particles at each O(N) renormalisation
+//    (which also moves the time origin, removes round-off momentum and re-sums the energy).
 #pragma once
 
 #include <algorithm>
