@@ -32,7 +32,7 @@ class PySystem {
       throw std::invalid_argument("mass, diam need 2 entries and alpha must be 2x2");
     if (!(collapse_ratio > 0)) throw std::invalid_argument("collapse_ratio must be > 0");
     Params p;
-    p.L = L;
+    p.box_length = L;
     p.n_fluid = n_fluid;
     for (int a = 0; a < 2; ++a) {
       p.mass[a] = mass[a];

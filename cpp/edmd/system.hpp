@@ -63,7 +63,7 @@ struct Counters {
 };
 
 struct Params {
-  double L = 0;
+  double box_length = 0;
   int n_fluid = 0;            // particles [0, n_fluid) are fluid, the rest impurities
   double mass[2] = {1, 1};
   double diam[2] = {1, 1};

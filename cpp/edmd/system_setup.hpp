@@ -6,7 +6,8 @@ namespace edmd {
 
 inline void validate(const Params& p, int n) {
   if (n < 2) throw std::invalid_argument("need at least 2 particles");
-  if (!(p.L > 0) || !std::isfinite(p.L)) throw std::invalid_argument("box length must be > 0");
+  if (!(p.box_length > 0) || !std::isfinite(p.box_length))
+    throw std::invalid_argument("box length must be > 0");
   if (p.n_fluid < 1 || p.n_fluid > n) throw std::invalid_argument("n_fluid must be in [1, n]");
   for (int a = 0; a < 2; ++a) {
     if (!(p.mass[a] > 0) || !std::isfinite(p.mass[a]))
@@ -37,7 +38,7 @@ inline bool check_species(const int* species, int n, int n_fluid) {
 
 template <int D>
 System<D>::System(const Params& p, const double* pos, const double* vel, const int* species, int n)
-    : params_(p), n_(n), box_(p.L),
+    : params_(p), n_(n), box_(p.box_length),
       has_impurities_((validate(p, n), check_species(species, n, p.n_fluid))),
       clock_(p.number_density, p.n_fluid), tc_model_(p.tc), watchdog_(p.collapse_ratio) {
   for (int a = 0; a < 2; ++a) {
