@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 import tomli_w
 
+pytestmark = pytest.mark.slow  # sweeps over dask workers and MPI ranks (process start-up)
+
 BASE = {"dim": 3, "n_particles": 300, "packing_fraction": 0.1, "alpha": 1.0,
         "s_equilibrate": 0.5, "s_max": 2.0, "sample_interval": 0.05,
         "tracers": {"count": 50}}

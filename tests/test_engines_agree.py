@@ -7,6 +7,8 @@ import pytest
 from granlmp.scene import Scene
 from granlmp.workflow.run import run_scene
 
+pytestmark = pytest.mark.slow  # both engines on one Scene, long enough for 5%
+
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):

@@ -34,6 +34,8 @@ pytest.importorskip("lammps")
 from granlmp.lammps import run  # noqa: E402
 from granlmp.theory import zeta_star_a2  # noqa: E402
 
+pytestmark = pytest.mark.slow  # long LAMMPS runs (2D and 3D)
+
 N_BLOCKS = 8
 N_REPLICAS = 5  # per cooling mode
 #: Model error allowed against Enskog(+Sonine) at these small N (see module docstring).

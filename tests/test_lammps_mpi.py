@@ -30,7 +30,9 @@ from granlmp.trajectory import Trajectory  # noqa: E402
 MPIEXEC = shutil.which("mpiexec", path=str(Path(sys.executable).parent)) or shutil.which(
     "mpiexec")
 
-pytestmark = pytest.mark.skipif(MPIEXEC is None, reason="mpiexec not found (pip install mpich)")
+# long LAMMPS runs under mpiexec: outside the quick loop (pytest -m "not slow")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(MPIEXEC is None, reason="mpiexec not found (pip install mpich)")]
 
 SCENE = dict(dim=3, n_particles=300, alpha=0.9, packing_fraction=0.1, s_equilibrate=0.1,
              s_max=0.5, sample_interval=0.1, cooling="free",
@@ -100,7 +102,7 @@ if comm.rank == 0:
 def _mpirun(code: str, *args: str, cwd: Path) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1")
     r = subprocess.run([MPIEXEC, "-n", "2", sys.executable, "-c", code, *args], cwd=cwd,
-                       env=env, capture_output=True, text=True, timeout=180)
+                       env=env, capture_output=True, text=True, timeout=900)
     lines = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
     assert r.returncode == 0 and lines, (r.returncode, r.stdout[-2000:], r.stderr[-3000:])
     return json.loads(lines[-1][7:])

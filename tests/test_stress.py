@@ -33,6 +33,7 @@ def test_point_never_fails_silently(tmp_path, engine, change):
         assert row["tc_elastic"] is not None
 
 
+@pytest.mark.slow
 def test_long_rescaled_run_does_not_drift():
     """1e4 collisions per particle in rescaled mode: T held, momentum zero, zeta steady."""
     import numpy as np

@@ -125,6 +125,7 @@ def test_invalid_order() -> None:
 
 
 # ------------------------------------------------------ finite-element cross-check
+@pytest.mark.slow
 def test_fe_matches_converged_sonine() -> None:
 
     for args in [(3, 0.2, 1.0), (2, 0.2, 1.0), (3, 0.1, 0.8), (3, 0.1, 0.8, 0.8, 3.0, 1.0)]:
@@ -136,6 +137,7 @@ def test_fe_matches_converged_sonine() -> None:
     assert D_fe(3, 0.1, 0.8, a2_correction=True) == pytest.approx(tab[-1], rel=3e-6)
 
 
+@pytest.mark.slow
 def test_sonine_is_asymptotic_for_strong_dissipation() -> None:
     """alpha = 0.5: partial sums oscillate about the exact (FE) solution, and D_enskog
     falls back to it; for zeta*/nu* >> 1 the first Sonine value is off by a factor ~2."""
@@ -186,6 +188,7 @@ def test_fe_heavy_impurity_is_brownian(dim):
     assert ratio == pytest.approx(1.0, rel=1e-5)
 
 
+@pytest.mark.slow
 def test_no_number_where_the_theory_breaks_down():
     """A heavy impurity much hotter than the fluid (m0/m = 100, alpha0 = 0.8: phi = 13.5,
     omega1* = 0.002): the first-order D* is ~3400, the second Sonine order comes out
