@@ -25,7 +25,7 @@ from granlmp.workflow.run import run_scene
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dim", type=int, default=3)
-    ap.add_argument("--eta", type=float, default=0.1)
+    ap.add_argument("--packing-fraction", "--eta", dest="eta", type=float, default=0.1)
     ap.add_argument("--alpha", type=float, default=0.8)
     ap.add_argument("--ratios", type=float, nargs="+", default=[0.5, 0.8, 1.2, 2.0])
     ap.add_argument("--s-max", type=float, default=40.0)
