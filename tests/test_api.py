@@ -196,3 +196,16 @@ def test_cli_packing_fraction_with_eta_alias(capsys):
         outs.append(json.loads(capsys.readouterr().out))
     assert outs[0] == outs[1]
     assert math.isclose(outs[0]["D"], theory.D_star(3, 0.1, 0.9), rel_tol=1e-12)
+
+
+def test_theory_warnings_point_at_the_caller():
+    """The packing_fraction wrappers do not take the blame for a theory warning."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        theory.D_enskog(3, 0.1, 0.2)  # Sonine series not converged: warns, returns D_fe
+    assert caught and all(w.filename == __file__ for w in caught), \
+        [(w.filename, str(w.message)) for w in caught]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        theory.D_star(3, eta=0.1, alpha=0.9)
+    assert [w.filename for w in caught] == [__file__]

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import inspect
+import sys
 import warnings
 from collections.abc import Callable
 from typing import Any, TypeVar
@@ -48,3 +49,18 @@ def packing_fraction_keyword(fn: F) -> F:
               for p in sig.parameters.values()]
     wrapper.__signature__ = sig.replace(parameters=params)  # type: ignore[attr-defined]
     return wrapper  # type: ignore[return-value]
+
+
+_WRAPPER_CODE = packing_fraction_keyword(lambda dim, eta: eta).__code__
+
+
+def warn(message: str, category: type[Warning]) -> None:
+    """``warnings.warn(message, category, stacklevel=2)`` as seen from outside the wrappers.
+
+    The warning is attributed to the caller of the function that warns, skipping the
+    frames of :func:`packing_fraction_keyword` wrappers (which are no caller of interest).
+    """
+    level, frame = 3, sys._getframe(2)
+    while frame is not None and frame.f_code is _WRAPPER_CODE:
+        level, frame = level + 1, frame.f_back
+    warnings.warn(message, category, stacklevel=level)

@@ -7,11 +7,9 @@ one-way (lorentz_fe uses the Sonine module's reference state, not the reverse).
 
 from __future__ import annotations
 
-import warnings
-
 import numpy as np
 
-from ._names import packing_fraction_keyword
+from ._names import packing_fraction_keyword, warn
 from .lorentz_fe import D_fe
 from .sonine import MAX_ORDER, D_sonine_table, converged_sonine
 
@@ -50,11 +48,10 @@ def D_enskog(
     if value is not None:
         return value
     diff = np.abs(np.diff(tab)) / np.abs(tab[1:])
-    warnings.warn(
+    warn(
         f"Sonine expansion did not reach rtol={rtol} by order {MAX_ORDER} (smallest "
         f"relative change {diff.min():.1e}); returning the finite-element solution D_fe",
         RuntimeWarning,
-        stacklevel=2,
     )
     return D_fe(dim, eta, alpha, alpha0, mass_ratio, size_ratio, a2_correction=a2_correction)
 

@@ -20,12 +20,11 @@ f1(w) = exp(-w^2)/sqrt(pi) is the one-component fluid Maxwellian.
 from __future__ import annotations
 
 import math
-import warnings
 
 import numpy as np
 from numpy.polynomial.legendre import leggauss
 
-from ._names import packing_fraction_keyword
+from ._names import packing_fraction_keyword, warn
 from .hcs import solid_angle
 from .sonine import reference_state
 
@@ -170,8 +169,8 @@ def D_fe(
         if abs(d_wide - d) <= CUTOFF_RTOL * abs(d_wide):
             return d_wide
         d = d_wide
-    warnings.warn(f"D_fe: Eq. 4.22 is not converged in the speed cut-off (D* {d:.4g} still "
-                  f"changes by more than {CUTOFF_RTOL:g} when the cut-off grows from "
-                  f"{cm / 1.5:.3g} to {cm:.3g}): its high-speed tail carries D*, which may "
-                  "not exist; returning NaN", RuntimeWarning, stacklevel=2)
+    warn(f"D_fe: Eq. 4.22 is not converged in the speed cut-off (D* {d:.4g} still "
+         f"changes by more than {CUTOFF_RTOL:g} when the cut-off grows from "
+         f"{cm / 1.5:.3g} to {cm:.3g}): its high-speed tail carries D*, which may "
+         "not exist; returning NaN", RuntimeWarning)
     return math.nan

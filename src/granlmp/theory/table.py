@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import math
-import warnings
 
-from ._names import packing_fraction_keyword
+from ._names import packing_fraction_keyword, warn
 from .contact import chi, chi0
 from .hcs import (
     D_star_self,
@@ -94,9 +93,8 @@ def theory_table(
         # A negative D* is no prediction: the truncated expansion has broken down there
         # (e.g. omega1 -> 0, where the first-order D* diverges).
         if not out[key] > 0:
-            warnings.warn(f"theory_table: {key} = {out[key]:.4g} <= 0, the second Sonine "
-                          "approximation has broken down here; reported as NaN",
-                          RuntimeWarning, stacklevel=2)
+            warn(f"theory_table: {key} = {out[key]:.4g} <= 0, the second Sonine "
+                 "approximation has broken down here; reported as NaN", RuntimeWarning)
             out[key] = math.nan
     out["D_fe"] = D_fe(*args)
     conv = converged_sonine(tab)
