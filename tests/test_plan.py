@@ -15,7 +15,7 @@ from granlmp.workflow.run import run_scene
 # 32 probe replicas and 32 planned ones: each bar is known to 1/sqrt(2 * 31) = 13%, so the
 # ratio predicted/achieved of the statistical term has a log-spread of 0.18 and a
 # factor 1.5 (log 0.41) is a 2.3-sigma bound
-RULES = PlanRules(min_replicas=32, probe_replicas=32)
+RULES = PlanRules(n_max=250, min_replicas=32, probe_replicas=32)
 
 
 @pytest.fixture(autouse=True)
@@ -71,3 +71,37 @@ def test_bad_engine_and_target_raise_scene_error():
         plan(3, 0.1, 0.9, target_error=0.01, engine="gromacs")
     with pytest.raises(SceneError, match="target_error"):
         plan(3, 0.1, 0.9, target_error=math.inf)
+
+
+def test_collisions_per_unit_s_is_what_the_engine_counts():
+    from granlmp.edmd import run
+    from granlmp.scene import Scene
+    from granlmp.workflow.cost_model import collisions_per_unit_s
+
+    sc = Scene.from_dict({"dim": 3, "n_particles": 400, "packing_fraction": 0.25,
+                          "alpha": 0.9, "s_equilibrate": 1.0, "s_max": 4.0,
+                          "sample_interval": 0.5, "n_replicas": 1}, warn=False)
+    c = run(sc).collisions_per_particle
+    # 400 particles x 4 s x ~10 collisions: the count's Poisson scatter is below 0.5%,
+    # chi (Carnahan-Starling) is good to ~1% at packing 0.25
+    assert (c[-1] - c[0]) / sc.s_max == pytest.approx(collisions_per_unit_s(3, 0.25), rel=0.03)
+
+
+def test_cost_model_cache_records_probe_date_and_machine(tmp_path):
+    import json
+    import platform
+
+    from granlmp.workflow.cost_model import CACHE_FILE, cache_dir, cost_model
+
+    path = cache_dir() / CACHE_FILE
+    path.parent.mkdir(parents=True)
+    stale = {"edmd-3d": {"engine": "edmd", "dim": 3, "c0": 9.0, "c_work": 9.0,
+                         "c_sample": 9.0, "c_analysis": 9.0, "c_io": 9.0, "c_post0": 9.0,
+                         "calibrated": "2000-01-01T00:00:00+00:00", "machine": "elsewhere",
+                         "cpu": "other", "code_version": "0"}}
+    path.write_text(json.dumps(stale))
+    m = cost_model("edmd")             # another machine: recalibrated here
+    assert m.machine == platform.node() and m.c_work < 1e-3 and m.calibrated[:4] != "2000"
+    cached = json.loads(path.read_text())["edmd-3d"]
+    assert cached["machine"] == platform.node() and cached["calibrated"] == m.calibrated
+    assert cost_model("edmd") == m     # and reused, not recalibrated

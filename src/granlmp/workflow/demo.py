@@ -2,7 +2,8 @@
 
 Self-diffusion in 3D at two packing fractions and alpha in {1, 0.9, 0.7, 0.5}, with
 both engines. Every state is planned by :func:`granlmp.workflow.plan.plan` (box below
-0.8 of the HCS instability lengths, replicas for the target error, s_max from omega1*)
+0.8 of the HCS instability lengths and at most 600 particles, replicas for the target
+error, s_max from omega1*)
 at the smallest error of ``TARGETS`` whose predicted CPU (both engines, all states) fits
 ``CPU_BUDGET_S``, i.e. the demo's ten minutes on two cores; where a state's systematic
 floor (the fit-window drift) is above that error, the plan says so and the report shows
@@ -28,10 +29,12 @@ TARGETS = (0.02, 0.03, 0.05, 0.1)
 #: predicted CPU seconds of all runs (both engines): 10 minutes on 2 cores, less a
 #: quarter for the probes, the plots and the load of a shared machine
 CPU_BUDGET_S = 900.0
+#: the full study caps the box rule at 600 particles, for its time (8 states, both engines)
+RULES = PlanRules(n_max=600)
 #: the quick study (CI): two states, small boxes, 2 replicas, a short window
 QUICK_TARGET = 0.2
-QUICK_RULES = PlanRules(n_max=200, n_min=100, probe_n=200, min_replicas=2, probe_replicas=4,
-                        s_max_omega1=25.0, s_equilibrate=1.0)
+QUICK_RULES = PlanRules(n_max=200, min_replicas=2, probe_replicas=4, s_max_omega1=25.0,
+                        s_equilibrate=1.0)
 
 
 def demo_states(quick: bool) -> list[tuple[float, float]]:
@@ -50,7 +53,7 @@ def plan_demo(quick: bool, engines: list[str]) -> tuple[float, list[Plan]]:
                               for eta, a in states]
     plans: list[Plan] = []
     for target in TARGETS:
-        plans = [plan(3, eta, a, target_error=target) for eta, a in states]
+        plans = [plan(3, eta, a, target_error=target, rules=RULES) for eta, a in states]
         cpu = sum(p.predicted_cpu_s.get(e, 0.0) for p in plans for e in engines)
         if cpu <= CPU_BUDGET_S:
             break
@@ -141,7 +144,8 @@ def _report(rows: list[dict[str, Any]], table: str, budget: str, target: float,
         "on D*" + (" (quick study: a smoke test, not a measurement)" if quick else
                    f", the smallest of {', '.join(f'{100 * t:.2g}%' for t in TARGETS)} whose "
                    f"predicted CPU fits {CPU_BUDGET_S:.0f} s for both engines") + ". "
-        "The box stays below 0.8 of the HCS instability lengths; a short event-driven probe "
+        "The box stays below 0.8 of the HCS instability lengths (at most "
+        f"{(QUICK_RULES if quick else RULES).n_max} particles); a short event-driven probe "
         "at each state measures the spread of D* between replicas and the drift of D* "
         "across the fit window, and the replicas follow from them.",
         "",

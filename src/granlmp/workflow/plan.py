@@ -5,8 +5,10 @@ numbers are the defaults of :class:`PlanRules`):
 
 * N: the largest box at most 0.8 of the smaller of the HCS shear and clustering
   instability lengths (:func:`granlmp.theory.instability_lengths`), at most 2000
-  particles and never below the validator's smallest box (:func:`particles_for`); lowered
-  (not below 250) when 8 replicas of that box would beat the target;
+  particles and never below the validator's smallest box (:func:`particles_for`). It is
+  not lowered for a modest target: the fit-window drift shrinks with the box (the box
+  cuts off the long-time tail that makes D*(s) rise), so a smaller box would move part of
+  the measured drift into the finite-size bias, which is not assessed yet;
 * ``sample_interval`` resolves the initial decay of C_vv* (at most 0.1/omega1*, Eq. 4.6),
   ``s_max`` = 40/omega1*, so that the default fit window [5/omega1*, s_max/3] is
   diffusive; ``s_equilibrate`` = 3;
@@ -15,12 +17,10 @@ numbers are the defaults of :class:`PlanRules`):
   (:func:`dilute_impurity_count`);
 * a probe: 16 event-driven replicas of that Scene (other seeds than the planned run)
   give the relative spread of D* between replicas, sigma_1, the fit-window drift (the
-  error budget's late-minus-early rule) and the concentration term. sigma_1 ~ N^(-1/2)
-  (measured) carries a first probe of at most 500 particles to the candidate N; the
-  chosen N is probed again. The statistical term of B replicas is t_B sigma_1/sqrt(B) (t_B
-  the Student factor the analysis applies); the drift counts once B replicas resolve it
-  at 2 sigma. B is the smallest number >= 8 that keeps the total (quadrature) at most
-  the target;
+  error budget's late-minus-early rule) and the concentration term. The statistical
+  term of B replicas is t_B sigma_1/sqrt(B) (t_B the Student factor the analysis
+  applies); the drift counts once B replicas resolve it at 2 sigma. B is the smallest
+  number >= 8 that keeps the total (quadrature) at most the target;
 * CPU from :mod:`granlmp.workflow.cost_model` (calibrated on this machine, cached).
 
 Where the target is not above the systematic floor (the drift and concentration terms,
@@ -40,7 +40,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from granlmp.analysis.budget import ErrorBudget
@@ -61,10 +61,6 @@ class PlanRules:
     box_fraction: float = 0.8
     #: particles at most (alpha = 1 has no instability length)
     n_max: int = 2000
-    #: particles at least when the box is shrunk for a modest target
-    n_min: int = 250
-    #: particles of the first probe (at most)
-    probe_n: int = 500
     #: replicas at least: the bar of B replicas is itself uncertain by 1/sqrt(2(B - 1)),
     #: 27% at 8
     min_replicas: int = 8
@@ -390,21 +386,7 @@ def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None =
     _check_args(target_error, engine)
     scene, stable, notes = base_scene(dim, packing_fraction, alpha, alpha0, mass_ratio,
                                       size_ratio, rules)
-    # a first, cheap probe in a box of at most probe_n particles; sigma_1 ~ N^(-1/2)
-    # (measured) carries it to the candidate N, which the final probe then measures
-    n_box = scene.n_particles
-    first = _with_particles(scene, min(n_box, rules.probe_n), rules)
-    probe = run_probe(first, engine, rules.probe_replicas, use_cache)
-    goal = _goal(target_error, systematic_floor(probe, engine))
-    scaled = _scaled(probe, first.n_particles, n_box)
-    b0 = replicas_for(scaled, goal, engine, rules)
-    n_final = _fewer_particles(scene, scaled, b0, goal, rules) or n_box
-    if n_final < n_box:
-        notes.append(f"N lowered to {n_final}: {rules.min_replicas} replicas of the largest "
-                     "box would beat the target (sigma_1 ~ N^(-1/2), measured)")
-    scene = _with_particles(scene, n_final, rules)
-    if n_final != first.n_particles:
-        probe = run_probe(scene, engine, rules.probe_replicas, use_cache)
+    probe = run_probe(scene, engine, rules.probe_replicas, use_cache)
     floor = systematic_floor(probe, engine)
     goal = _goal(target_error, floor)
     if goal > target_error:
@@ -429,42 +411,6 @@ def _goal(target: float, floor: float) -> float:
     """The total to plan for: the target, or below a systematic floor the floor plus half
     of it in statistics."""
     return target if floor < target else math.hypot(floor, 0.5 * floor)
-
-
-def _scaled(probe: Probe, n_from: int, n_to: int) -> Probe:
-    """The probe carried to another N by sigma_1 ~ N^(-1/2) (statistical parts only)."""
-    f = math.sqrt(n_from / n_to)
-    return replace(probe, rel_sd_replica=probe.rel_sd_replica * f,
-                   drift_err=probe.drift_err * f)
-
-
-def _with_particles(scene: Scene, n: int, rules: PlanRules) -> Scene:
-    if n == scene.n_particles:
-        return scene
-    scene = scene.replace(n_particles=n)
-    if scene.tracers.kind == "impurity":
-        scene = scene.replace(**{"tracers.count": dilute_impurity_count(scene, rules)})
-    return scene
-
-
-def _fewer_particles(scene: Scene, probe: Probe, b: int | None, goal: float,
-                     rules: PlanRules) -> int | None:
-    """A smaller N for which min_replicas replicas still meet ``goal``, from
-    sigma_1 ~ N^(-1/2) with a 20% margin; None when the box is already as small as
-    useful (n_min, or the validator's smallest box)."""
-    if b is None or b > rules.min_replicas:
-        return None
-    pb = predicted_budget(probe, b, "edmd")
-    rest = goal**2 - ((pb.total or 0.0) ** 2 - (pb.statistical or 0.0) ** 2)  # stat share
-    if rest <= 0:
-        return None
-    n0 = scene.n_particles
-    stat = _student(b) * probe.rel_sd_replica / math.sqrt(b)
-    need = stat**2 / rest * n0 * 1.2
-    big = max(1.0, scene.size_ratio)
-    n_box = math.ceil(scene.number_density * (MIN_BOX_DIAMETERS * big) ** scene.dim)
-    n = max(int(math.ceil(need)), rules.n_min, n_box)
-    return n if n < 0.8 * n0 else None
 
 
 def _costs(scene: Scene, notes: list[str]) -> tuple[dict[str, CostPrediction],
