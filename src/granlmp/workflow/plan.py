@@ -6,9 +6,8 @@ numbers are the defaults of :class:`PlanRules`):
 * N: the largest box at most 0.8 of the smaller of the HCS shear and clustering
   instability lengths (:func:`granlmp.theory.instability_lengths`), at most 2000
   particles and never below the validator's smallest box (:func:`particles_for`). It is
-  not lowered for a modest target: the fit-window drift shrinks with the box (the box
-  cuts off the long-time tail that makes D*(s) rise), so a smaller box would move part of
-  the measured drift into the finite-size bias, which is not assessed yet;
+  not lowered for a modest target: a smaller box is cheaper per replica but biases D*
+  by a finite-size term that is not assessed yet;
 * ``sample_interval`` resolves the initial decay of C_vv* (at most 0.1/omega1*, Eq. 4.6),
   ``s_max`` = 40/omega1*, so that the default fit window [5/omega1*, s_max/3] is
   diffusive; ``s_equilibrate`` = 3;
