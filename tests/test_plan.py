@@ -29,7 +29,7 @@ def test_predicted_error_and_cpu_match_the_run(tmp_path, eta, alpha):
     p = plan(3, eta, alpha, target_error=0.2, rules=RULES)
     assert p.scene.n_replicas == 32 and p.probe.seed != p.scene.seed
     c = time.process_time()
-    res = run_scene(p.scene, "edmd", tmp_path / "run", plots=False, progress=False)
+    res = run_scene(p.scene, "edmd", tmp_path / "run", progress=False)
     cpu_total = time.process_time() - c
     got = res["error_budget"]
     pred = p.error_budget

@@ -10,7 +10,7 @@ Engine CPU per replica (what ``results.json`` reports as ``cpu_s``, summed over 
   equilibration and production step counts of :func:`granlmp.lammps.inputs.run_counts`.
 
 Post-processing CPU of ``granlmp run`` (DiffusionAnalysis, the summary with its theory
-table and error budget, and writing the trajectory files):
+table and error budget, the plots and the trajectory files; not the start-up of Python):
 ``c_post0 + R * n_tracers * (c_analysis * F log2 F + c_io * M)``, with F the FFT length
 (the next power of two above 2M): the origin-averaged MSD and autocorrelation are one FFT
 per tracer and coordinate, and the files hold M samples per tracer.
@@ -181,8 +181,7 @@ def calibrate(engine: str, dim: int = 3) -> CostModel:
                 cpu.append(float(run_engine(engine, sc).meta["cpu_s"]))
                 continue
             c = time.process_time()
-            res = run_scene(sc, engine, Path(tmp) / str(k), force=True, progress=False,
-                            plots=False)
+            res = run_scene(sc, engine, Path(tmp) / str(k), force=True, progress=False)
             total = time.process_time() - c
             cpu.append(float(res["cpu_s"]))
             post_rows.append([1.0, _fft_work(sc), sc.n_tracers * sc.n_samples])
