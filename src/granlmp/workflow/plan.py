@@ -10,7 +10,9 @@ numbers are the defaults of :class:`PlanRules`):
   by a finite-size term that is not assessed yet;
 * ``sample_interval`` resolves the initial decay of C_vv* (at most 0.1/omega1*, Eq. 4.6),
   ``s_max`` = 40/omega1*, so that the default fit window [5/omega1*, s_max/3] is
-  diffusive; ``s_equilibrate`` = 3;
+  diffusive, doubled and quadrupled while the probed floor is not below the target (a
+  longer window dilutes the approach of D*(s) to its plateau that the late-minus-early
+  rule reads as drift); ``s_equilibrate`` = 3;
 * impurities (when m0/m, sigma0/sigma or alpha0 differ from the fluid): as many as keep
   the estimated cooling shift of the fluid within half the ``not_dilute`` threshold
   (:func:`dilute_impurity_count`);
@@ -71,6 +73,10 @@ class PlanRules:
     #: (5 <= 0.7 s_max omega1*/3) from 21.4
     s_max_omega1: float = 40.0
     s_equilibrate: float = 3.0
+    #: longer runs tried, in this order, while the floor is not below the target
+    s_max_factors: tuple[float, ...] = (1.0, 2.0, 4.0)
+    #: a probe holds at most this many bytes of positions and velocities
+    probe_memory_bytes: float = 1.5e9
     #: impurities: the estimated cooling shift of the fluid at most this (half the
     #: not_dilute threshold of the error budget)
     max_cooling_shift: float = 0.0025
@@ -385,7 +391,7 @@ def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None =
     _check_args(target_error, engine)
     scene, stable, notes = base_scene(dim, packing_fraction, alpha, alpha0, mass_ratio,
                                       size_ratio, rules)
-    probe = run_probe(scene, engine, rules.probe_replicas, use_cache)
+    scene, probe = _longest_useful(scene, engine, target_error, rules, use_cache, notes)
     floor = systematic_floor(probe, engine)
     goal = _goal(target_error, floor)
     if goal > target_error:
@@ -404,6 +410,32 @@ def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None =
                 predicted_rel_error=float(budget.total or 0.0), error_budget=budget,
                 predicted_cpu_s=cpu, cost=cost, reachable=reachable,
                 best_reachable_error=floor if stable else None, probe=probe, notes=notes)
+
+
+def _longest_useful(scene: Scene, engine: str, target: float, rules: PlanRules,
+                    use_cache: bool, notes: list[str]) -> tuple[Scene, Probe]:
+    """The first s_max of s_max x ``s_max_factors`` whose probed floor is below the target
+    (the late-minus-early drift of a short window still holds the approach of D*(s) to
+    its plateau, a longer window dilutes it), else the one with the lowest floor. A
+    candidate whose probe would hold more than ``probe_memory_bytes`` of samples is
+    skipped."""
+    best: tuple[float, Scene, Probe] | None = None
+    for f in rules.s_max_factors:
+        sc = scene if f == 1 else scene.replace(s_max=scene.s_max * f)
+        mem = 2 * 8 * sc.dim * sc.n_tracers * sc.n_samples * rules.probe_replicas
+        if best is not None and mem > rules.probe_memory_bytes:
+            notes.append(f"s_max = {sc.s_max:g} not probed: {mem / 1e9:.1f} GB of samples")
+            break
+        probe = run_probe(sc, engine, rules.probe_replicas, use_cache)
+        floor = systematic_floor(probe, engine)
+        if best is None or floor < best[0]:
+            best = (floor, sc, probe)
+        if floor < target:
+            break
+        notes.append(f"s_max = {sc.s_max:g}: floor {floor:.3g} (fit-window drift "
+                     f"{probe.drift:+.2%} ± {probe.drift_err:.2%})")
+    assert best is not None
+    return best[1], best[2]
 
 
 def _goal(target: float, floor: float) -> float:
