@@ -29,12 +29,14 @@ TARGETS = (0.02, 0.03, 0.05, 0.1)
 #: predicted CPU seconds of all runs (both engines): 10 minutes on 2 cores, less a
 #: quarter for the probes, the plots and the load of a shared machine
 CPU_BUDGET_S = 900.0
-#: the full study caps the box rule at 600 particles, for its time (8 states, both engines)
-RULES = PlanRules(n_max=600)
+#: the full study caps the box rule at 600 particles and keeps s_max = 40/omega1*, for its
+#: time (8 states, both engines): where the fit-window floor is above the target, the
+#: report shows the floor instead of running 2-4 times longer
+RULES = PlanRules(n_max=600, s_max_factors=(1.0,))
 #: the quick study (CI): two states, small boxes, 2 replicas, a short window
 QUICK_TARGET = 0.2
 QUICK_RULES = PlanRules(n_max=200, min_replicas=2, probe_replicas=4, s_max_omega1=25.0,
-                        s_equilibrate=1.0)
+                        s_equilibrate=1.0, s_max_factors=(1.0,))
 
 
 def demo_states(quick: bool) -> list[tuple[float, float]]:
