@@ -88,21 +88,50 @@ def mpi_rank() -> int:
     return 0
 
 
+def replica_workers(engine: str, n_missing: int, workers: int | None = None) -> int:
+    """Processes for ``n_missing`` replicas: ``workers`` if given, else every core for LAMMPS
+    (serial per process) and 1 for the event-driven engine (seconds per replica). Always 1
+    under mpirun (the ranks share one domain-decomposed run) and inside a worker process
+    (a sweep already spreads its points over the cores)."""
+    import multiprocessing as mp
+
+    if n_missing <= 1 or mpi_world_size() > 1 or mp.parent_process() is not None:
+        return 1
+    if workers is None:
+        workers = (os.cpu_count() or 1) if engine == "lammps" else 1
+    return max(1, min(int(workers), n_missing))
+
+
+def mpi_world_size() -> int:
+    """Ranks of an mpirun/mpiexec launch (1 otherwise), from the launcher's environment."""
+    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE", "MV2_COMM_WORLD_SIZE"):
+        if var in os.environ:
+            try:
+                return int(os.environ[var])
+            except ValueError:
+                return 1
+    return 1
+
+
 def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
               progress: bool = True, plots: bool = True, dump: bool = False,
-              writer: bool | None = None) -> dict[str, Any]:
+              writer: bool | None = None, workers: int | None = None) -> dict[str, Any]:
     """Run (or reuse) every replica of ``scene`` with ``engine`` and analyse them.
 
     ``writer``: whether this process writes the files; by default rank 0 of an mpirun
     (every rank of a domain-decomposed LAMMPS run gets the same result). A sweep worker
-    runs its own scene and always writes.
+    runs its own scene and always writes. ``workers``: processes for the missing replicas
+    (:func:`replica_workers`; default: all cores for LAMMPS, one for the event-driven
+    engine); the results are those of the serial loop.
     """
-    return analyse_scene(scene, engine, out_dir, force, progress, plots, dump, writer)[0]
+    return analyse_scene(scene, engine, out_dir, force, progress, plots, dump, writer,
+                         workers)[0]
 
 
 def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
                   progress: bool = True, plots: bool = True, dump: bool = False,
-                  writer: bool | None = None) -> tuple[dict[str, Any], Results | None]:
+                  writer: bool | None = None,
+                  workers: int | None = None) -> tuple[dict[str, Any], Results | None]:
     """:func:`run_scene`, also returning the analysis results it computed (None when the
     summary came from the cache), so that a caller needing the curves does not analyse
     the trajectories again."""
@@ -116,23 +145,36 @@ def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = 
             return cached, None
     if root:
         scene.save(out / "scene.toml")
-    trajs = []
+    trajs: list[Trajectory | None] = []
     for k in range(scene.n_replicas):  # replicas are independent streams (seed, replica)
-        tp = trajectory_path(out, engine, k)
-        tr = None if force else _load_replica(tp, scene, engine)
-        if tr is None:
+        trajs.append(None if force else _load_replica(trajectory_path(out, engine, k),
+                                                      scene, engine))
+    missing = [k for k, tr in enumerate(trajs) if tr is None]
+
+    def keep(k: int, tr: Trajectory) -> None:
+        trajs[k] = tr
+        if root:
+            tr.save(trajectory_path(out, engine, k))
+            ck = out / f"checkpoint_{engine}_r{k}"
+            if ck.exists():
+                ck.unlink()
+            if dump and k == 0:
+                tr.write_lammps_dump(out / f"trajectory_{engine}_r0.lammpstrj")
+
+    n_workers = replica_workers(engine, len(missing), workers)
+    if n_workers > 1:
+        from granlmp.workflow.parallel_replicas import run_replicas
+
+        run_replicas(engine, scene, missing, out, n_workers, keep)
+    for k in missing:
+        if trajs[k] is None:
             # an interrupted replica resumes from here (deleted once saved)
             ck = out / f"checkpoint_{engine}_r{k}"
-            tr = run_engine(engine, scene, replica=k, progress=progress and root, checkpoint=ck)
-            if root:
-                tr.save(tp)
-                if ck.exists():
-                    ck.unlink()
-                if dump and k == 0:
-                    tr.write_lammps_dump(out / f"trajectory_{engine}_r0.lammpstrj")
-        trajs.append(tr)
-    analysis = DiffusionAnalysis(trajs).run()
-    res = summarize(trajs, engine, analysis)
+            keep(k, run_engine(engine, scene, replica=k, progress=progress and root,
+                               checkpoint=ck))
+    done = [tr for tr in trajs if tr is not None]
+    analysis = DiffusionAnalysis(done).run()
+    res = summarize(done, engine, analysis)
     if plots and root:
         from granlmp.workflow.plots import plot_observables
 

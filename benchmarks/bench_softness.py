@@ -1,0 +1,158 @@
+"""Softness bias of the LAMMPS route: LAMMPS against the event-driven engine, matched scenes.
+
+For each point (tc_over_tau, dt_over_tc, packing_fraction, alpha) one Scene (same N, box,
+window, seed) runs with both engines; the quantities are the cooling rate zeta* (Eq. 2.25),
+the collisions per unit s (Eq. 2.22), the Einstein D* (Eq. 3.13, over the window the
+analysis states in ``fit_range``) and, for impurity scenes, the temperature ratio phi
+(Eq. 3.15). bias = lammps/edmd - 1 with its error from both statistical errors. The
+event-driven side may use more replicas of the same Scene (``--edmd-replicas``; replicas
+0..n-1 of LAMMPS are a subset): it is cheap and its error then hardly enters the bias.
+``predicted`` is the leading-order soft-sphere bias of granlmp.theory.softness.
+
+    python benchmarks/bench_softness.py --json --tc 3e-2,1e-2 --dt 0.05
+    python benchmarks/bench_softness.py --json --tc 1e-2 --dt 0.1,0.2 --replicas 4
+
+Results are cached under --out, so a rerun only fills in what is missing; one JSON object
+per line (per point and quantity) with tc_over_tau, dt_over_tc, packing_fraction, alpha,
+quantity, lammps, lammps_err, edmd, edmd_err, bias, bias_err, predicted, cpu_s (LAMMPS CPU
+seconds of the point, all replicas).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import warnings
+from pathlib import Path
+from typing import Any
+
+from granlmp.scene import Scene, SceneError
+from granlmp.theory.softness import predicted_bias
+from granlmp.workflow.run import run_scene
+
+QUANTITIES = (("zeta", "zeta_measured"), ("collisions_per_s", None),
+              ("D_einstein", "D_einstein"), ("phi", "phi_measured"))
+
+
+def scene_for(n: int, phi: float, alpha: float, replicas: int, s_max: float, seed: int,
+              tc: float | None = None, dt: float | None = None) -> Scene:
+    """The matched Scene; the LAMMPS settings only when given (the event-driven Scene has
+    none, so its cached runs serve every LAMMPS point)."""
+    d = {"dim": 3, "n_particles": n, "packing_fraction": phi, "alpha": alpha,
+         "cooling": "rescaled", "s_equilibrate": 3.0, "s_max": s_max,
+         "sample_interval": 0.05, "seed": seed, "n_replicas": replicas}
+    if tc is not None and dt is not None:
+        d["lammps"] = {"tc_over_tau": tc, "dt_over_tc": dt}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return Scene.from_dict(d, warn=False)
+
+
+def _value(res: dict[str, Any], name: str, key: str | None,
+           scene: Scene) -> tuple[float | None, float | None]:
+    if name == "collisions_per_s":
+        per = res.get("collisions_per_replica")
+        mean = res["collisions_per_particle"] / scene.s_max
+        if per and len(per) >= 2:
+            m = sum(per) / len(per)
+            var = sum((p - m) ** 2 for p in per) / (len(per) - 1)
+            return mean, math.sqrt(var / len(per)) / scene.s_max
+        return mean, None
+    assert key is not None
+    return res.get(key), res.get(f"{key}_err")
+
+
+def _with_replicas(res: dict[str, Any], out: Path, scene: Scene, engine: str) -> dict[str, Any]:
+    """Add the per-replica collision counts (from the saved trajectories)."""
+    from granlmp.trajectory import Trajectory
+    from granlmp.workflow.run import trajectory_path
+
+    per = []
+    for k in range(scene.n_replicas):
+        p = trajectory_path(out, engine, k)
+        if p.exists():
+            per.append(float(Trajectory.load(p).collisions_per_particle[-1]))
+    res["collisions_per_replica"] = per
+    return res
+
+
+def bench_point(args: argparse.Namespace, tc: float, dt: float) -> list[dict[str, Any]]:
+    sc = scene_for(args.n, args.phi, args.alpha, args.replicas, args.s_max, args.seed, tc, dt)
+    sc_e = scene_for(args.n, args.phi, args.alpha, max(args.replicas, args.edmd_replicas),
+                     args.s_max, args.seed)
+    base = Path(args.out) / f"n{args.n}_phi{args.phi:g}_a{args.alpha:g}_s{args.s_max:g}"
+    out_l = base / f"lammps_tc{tc:g}_dt{dt:g}_r{args.replicas}"
+    out_e = base / f"edmd_r{sc_e.n_replicas}"
+    res_e = _with_replicas(run_scene(sc_e, "edmd", out_e, progress=False, plots=False),
+                           out_e, sc_e, "edmd")
+    res_l = _with_replicas(run_scene(sc, "lammps", out_l, progress=False, plots=False),
+                           out_l, sc, "lammps")
+    pred = predicted_bias(3, args.phi, args.alpha, tc)
+    rows = []
+    for name, key in QUANTITIES:
+        lv, le = _value(res_l, name, key, sc)
+        ev, ee = _value(res_e, name, key, sc_e)
+        if lv is None or ev is None or not ev:
+            continue
+        bias = lv / ev - 1.0
+        berr = None
+        if le is not None and ee is not None:
+            berr = (lv / ev) * math.hypot(le / lv, ee / ev)
+        rows.append({
+            "tc_over_tau": tc, "dt_over_tc": dt, "packing_fraction": args.phi,
+            "alpha": args.alpha, "quantity": name, "lammps": lv, "lammps_err": le,
+            "edmd": ev, "edmd_err": ee, "bias": bias, "bias_err": berr,
+            "predicted": getattr(pred, name, None), "cpu_s": res_l["cpu_s"],
+            "edmd_cpu_s": res_e["cpu_s"], "n": args.n, "replicas": args.replicas,
+            "edmd_replicas": sc_e.n_replicas, "s_max": args.s_max,
+            "fit_range": res_l.get("fit_range")})
+    return rows
+
+
+def _floats(text: str, name: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        print(f"bench_softness: {name} must be a comma-separated list of numbers, got "
+              f"{text!r}", file=sys.stderr)
+        raise SystemExit(2) from None
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--out", default="runs/bench_softness")
+    ap.add_argument("--n", type=int, default=2048)
+    ap.add_argument("--phi", type=float, default=0.1)
+    ap.add_argument("--alpha", type=float, default=0.9)
+    ap.add_argument("--tc", default="3e-2,1e-2,3e-3", help="tc_over_tau values")
+    ap.add_argument("--dt", default="0.05", help="dt_over_tc values")
+    ap.add_argument("--replicas", type=int, default=4)
+    ap.add_argument("--edmd-replicas", type=int, default=16)
+    ap.add_argument("--s-max", type=float, default=15.0)
+    ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    tcs, dts = _floats(a.tc, "--tc"), _floats(a.dt, "--dt")
+    for tc in tcs:
+        for dt in dts:
+            try:
+                rows = bench_point(a, tc, dt)
+            except SceneError as exc:
+                print(f"bench_softness: {exc}", file=sys.stderr)
+                raise SystemExit(2) from None
+            for r in rows:
+                if a.json:
+                    print(json.dumps(r), flush=True)
+                else:
+                    be = "-" if r["bias_err"] is None else f"{100 * r['bias_err']:.2f}"
+                    pr = "-" if r["predicted"] is None else f"{100 * r['predicted']:+.2f}"
+                    print(f"tc/tau={tc:g} dt/tc={dt:g} {r['quantity']:>16}: lammps "
+                          f"{r['lammps']:.5g} edmd {r['edmd']:.5g} bias "
+                          f"{100 * r['bias']:+.2f} ± {be} % (predicted {pr} %) "
+                          f"cpu {r['cpu_s']:.3g} s", flush=True)
+
+
+if __name__ == "__main__":
+    main()
