@@ -7,7 +7,8 @@ analysis states in ``fit_range``) and, for impurity scenes, the temperature rati
 (Eq. 3.15). bias = lammps/edmd - 1 with its error from both statistical errors. The
 event-driven side may use more replicas of the same Scene (``--edmd-replicas``; replicas
 0..n-1 of LAMMPS are a subset): it is cheap and its error then hardly enters the bias.
-``predicted`` is the leading-order soft-sphere bias of granlmp.theory.softness.
+``predicted`` is the leading-order soft-sphere bias of granlmp.theory.softness (with the
+restitution scatter at the point's dt/t_c).
 
     python benchmarks/bench_softness.py --json --tc 3e-2,1e-2 --dt 0.05
     python benchmarks/bench_softness.py --json --tc 1e-2 --dt 0.1,0.2 --replicas 4
@@ -29,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from granlmp.scene import Scene, SceneError
-from granlmp.theory.softness import predicted_bias
+from granlmp.workflow.hard_sphere_limit import scene_bias
 from granlmp.workflow.run import run_scene
 
 QUANTITIES = (("zeta", "zeta_measured"), ("collisions_per_s", None),
@@ -89,7 +90,7 @@ def bench_point(args: argparse.Namespace, tc: float, dt: float) -> list[dict[str
                            out_e, sc_e, "edmd")
     res_l = _with_replicas(run_scene(sc, "lammps", out_l, progress=False, plots=False),
                            out_l, sc, "lammps")
-    pred = predicted_bias(3, args.phi, args.alpha, tc)
+    pred = scene_bias(sc)
     rows = []
     for name, key in QUANTITIES:
         lv, le = _value(res_l, name, key, sc)

@@ -11,6 +11,13 @@ from the event-driven (exact hard-sphere) value, in units of the combined error.
     python benchmarks/bench_time_vs_error.py            # both scenes, default grid
     python benchmarks/bench_time_vs_error.py --quick    # small, a few minutes
     python benchmarks/bench_time_vs_error.py --json
+    python benchmarks/bench_time_vs_error.py --defaults-only --json   # each engine's default
+
+Every row has ``default``: true when the engine ran at its default settings (the event-
+driven rows always: they differ only in length). ``--defaults-only`` runs only the
+reference scene at each engine's default, with --replicas replicas (default 8) so that
+the error bars come from the spread between replicas, and beside them the LAMMPS setting
+PROPOSED_LAMMPS (``proposed``: true) with the same replicas, for a like-for-like cost.
 
 Results are cached under --out (default runs/bench_time_vs_error), so a rerun only
 fills in what is missing.
@@ -25,6 +32,10 @@ from pathlib import Path
 
 from granlmp.scene import Scene
 from granlmp.workflow.run import run_scene
+
+#: Cheaper LAMMPS setting (tc_over_tau, dt_over_tc) measured against the default with
+#: --defaults-only (docs/softness.md: its bias after the leading-order correction).
+PROPOSED_LAMMPS = (1e-2, 0.1)
 
 REFERENCE = {"dim": 3, "n_particles": 500, "packing_fraction": 0.1, "alpha": 0.9,
              "s_equilibrate": 3.0, "s_max": 10.0, "sample_interval": 0.02, "seed": 7}
@@ -66,18 +77,70 @@ def bench_scene(name: str, base: dict, out: Path, lammps_grid: list[tuple[float,
     return rows
 
 
+def lammps_default(base: dict) -> tuple[float, float]:
+    """The (tc_over_tau, dt_over_tc) a Scene without a [lammps] table runs with."""
+    st = Scene.from_dict(base, warn=False).lammps_settings
+    return float(st["tc_over_tau"]), float(st["dt_over_tc"])
+
+
+def bench_defaults(base: dict, out: Path, replicas: int) -> list[dict]:
+    """Each engine at its default on ``base`` with ``replicas`` replicas (replica-based
+    error bars), and LAMMPS at PROPOSED_LAMMPS beside it."""
+    base = {**base, "n_replicas": replicas}
+    sc = Scene.from_dict(base, warn=False)
+    ref = run_scene(sc, "edmd", out / "defaults" / f"edmd_r{replicas}", progress=False,
+                    plots=False)
+    rows = [_row("reference", "edmd", {"s_max": sc.s_max}, ref, None)]
+    default = lammps_default(base)
+    settings = [default] + ([PROPOSED_LAMMPS] if PROPOSED_LAMMPS != default else [])
+    for tc, dt in settings:
+        sl = Scene.from_dict({**base, "lammps": {"tc_over_tau": tc, "dt_over_tc": dt}},
+                             warn=False)
+        res = run_scene(sl, "lammps", out / "defaults" / f"lammps_tc{tc:g}_dt{dt:g}_r{replicas}",
+                        progress=False, plots=False)
+        row = _row("reference", "lammps", {"tc_over_tau": tc, "dt_over_tc": dt}, res, ref)
+        row["proposed"] = (tc, dt) == PROPOSED_LAMMPS
+        _add_corrected(row, sl, res, ref)
+        rows.append(row)
+    return rows
+
+
+def _add_corrected(row: dict, scene: Scene, res: dict, ref: dict) -> None:
+    """The LAMMPS D* and zeta* after the leading-order softness correction, against EDMD."""
+    from granlmp.workflow.hard_sphere_limit import hard_sphere_limit
+
+    h = hard_sphere_limit(scene, res)
+    for key in ("D_einstein", "zeta_measured"):
+        est = h.limit[key]
+        if est.value is None or ref.get(key) is None:
+            continue
+        comb = math.hypot(est.err or 0.0, ref.get(f"{key}_err") or 0.0)
+        row[f"{key}_corrected"] = est.value
+        row[f"{key}_corrected_err"] = est.err
+        row[f"{key}_corrected_vs_edmd"] = est.value / ref[key] - 1.0
+        row[f"{key}_corrected_sigma"] = (est.value - ref[key]) / comb if comb else math.nan
+
+
 def _row(name: str, engine: str, settings: dict, res: dict, ref: dict | None) -> dict:
     row = {"scene": name, "engine": engine, "settings": settings,
            "D_einstein": res["D_einstein"], "D_einstein_err": res["D_einstein_err"],
            "D_theory": res["D_theory"], "cpu_s": res["cpu_s"], "wall_s": res["wall_s"],
            "cpu_s_for_1pct": cost_for(res, 0.01), "cpu_s_for_0.5pct": cost_for(res, 0.005),
-           "zeta_measured": res["zeta_measured"], "zeta_theory": res["zeta_theory"]}
+           "zeta_measured": res["zeta_measured"], "zeta_theory": res["zeta_theory"],
+           "zeta_measured_err": res.get("zeta_measured_err"),
+           "n_replicas": res.get("n_replicas"), "block_kind": res.get("block_kind"),
+           "default": engine == "edmd" or _is_default(settings)}
     if ref is not None:
         comb = math.hypot(res["D_einstein_err"] or 0, ref["D_einstein_err"] or 0)
         diff = res["D_einstein"] - ref["D_einstein"]
         row["systematic_vs_edmd"] = diff / ref["D_einstein"]
         row["systematic_sigma"] = diff / comb if comb else math.nan
     return row
+
+
+def _is_default(settings: dict) -> bool:
+    d = lammps_default(REFERENCE)
+    return (settings.get("tc_over_tau"), settings.get("dt_over_tc")) == d
 
 
 def table(rows: list[dict]) -> str:
@@ -127,8 +190,17 @@ def main() -> None:
     ap.add_argument("--out", default="runs/bench_time_vs_error")
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--defaults-only", action="store_true",
+                    help="only each engine's default (and PROPOSED_LAMMPS) on the reference")
+    ap.add_argument("--replicas", type=int, default=8, help="with --defaults-only")
     a = ap.parse_args()
     out = Path(a.out)
+    if a.defaults_only:
+        if a.replicas < 4:
+            ap.error("--replicas: must be >= 4 for replica-based error bars")
+        rows = bench_defaults(REFERENCE, out, a.replicas)
+        print(json.dumps(rows, indent=2) if a.json else table(rows))
+        return
     if a.quick:
         grid = [(3e-3, 0.05)]
         lengths = [5.0, 10.0]

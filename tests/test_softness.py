@@ -183,7 +183,7 @@ def test_corrected_lammps_zeta_matches_event_driven(tmp_path):
     value (matched Scene: same N, box, replicas, window)."""
     from granlmp.workflow.run import run_scene
 
-    sc = _small(3e-2, 4, s_max=6.0, n=600)
+    sc = _small(3e-2, 4, s_max=10.0, n=1000)
     res_l = run_scene(sc, "lammps", tmp_path / "l", progress=False, plots=False)
     res_e = run_scene(sc.replace(n_replicas=16), "edmd", tmp_path / "e", progress=False,
                       plots=False)
@@ -207,3 +207,34 @@ def test_parallel_replicas_identical_to_serial(tmp_path):
         b = Trajectory.load(trajectory_path(tmp_path / "par", "lammps", k))
         for name in ("s", "t", "T", "lnT_cooled", "pos", "collisions_per_particle"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+def test_hard_sphere_limit_richardson_from_results():
+    """The Richardson route on two result dictionaries with a known linear t_c dependence."""
+    sc1 = _small(1e-2, 4)
+    sc2 = sc1.replace(**{"lammps.tc_over_tau": 3e-2})
+    q0, slope = 0.4, -0.8
+
+    def res(x: float) -> dict:
+        return {"D_einstein": 0.14 * (1 + 0.9 * x), "D_einstein_err": 1e-3,
+                "zeta_measured": q0 + slope * x, "zeta_measured_err": 1e-3,
+                "phi_measured": None, "phi_measured_err": None}
+
+    h = hard_sphere_limit(sc1, res(1e-2), softer=(sc2, res(3e-2)))
+    assert h.method == "richardson" and h.tc_over_tau == (1e-2, 3e-2)
+    assert h.limit["zeta_measured"].value == pytest.approx(q0)
+    assert h.limit["D_einstein"].value == pytest.approx(0.14)
+    assert h.limit["phi_measured"].value is None
+    c = hard_sphere_limit(sc1, res(1e-2))
+    b = predicted_bias(3, 0.1, 0.9, 1e-2)
+    assert c.limit["zeta_measured"].value == pytest.approx((q0 + slope * 1e-2) / (1 + b.zeta),
+                                                           rel=1e-3)
+
+
+def test_cli_hard_sphere_limit_refuses_event_driven(tmp_path):
+    from granlmp.cli import main
+
+    p = tmp_path / "sc.toml"
+    _small(1e-2, 1).save(p)
+    assert main(["run", str(p), "--engine", "edmd", "--hard-sphere-limit", "--quiet",
+                 "--out", str(tmp_path / "o")]) == 2

@@ -120,6 +120,9 @@ def cmd_run(a: argparse.Namespace) -> int:
     from granlmp.workflow.run import run_scene
 
     scene = _load_scene(a.scene)
+    if a.hard_sphere_limit and a.engine != "lammps":
+        raise CliError("--hard-sphere-limit: only for --engine lammps (the event-driven "
+                       "engine is already hard spheres)")
     out = Path(a.out) if a.out else _default_out(a.scene)
     res = run_scene(scene, a.engine, out, force=a.force, progress=not a.json and not a.quiet,
                     dump=a.dump)
@@ -133,9 +136,22 @@ def cmd_run(a: argparse.Namespace) -> int:
         return 1
     from granlmp.workflow.report import result_rows
 
+    rows = result_rows(res)
+    if a.hard_sphere_limit:
+        rows += _hard_sphere_rows(scene, res, out, a.hard_sphere_limit, a.force, a.json)
     _emit(res, a.json, f"results in {out}" + ("  (cached)" if res.get("cached") else "")
-          + "\n" + _table(result_rows(res)))
+          + "\n" + _table(rows))
     return 0
+
+
+def _hard_sphere_rows(scene: Scene, res: dict[str, Any], out: Path, method: str,
+                      force: bool, quiet: bool) -> list[tuple[str, Any]]:
+    """Add the hard-sphere limit of a LAMMPS result to ``res``; its table rows."""
+    from granlmp.workflow.hard_sphere_limit import limit_for_run, limit_rows
+
+    h = limit_for_run(scene, res, out, method, force=force, progress=not quiet)
+    res["hard_sphere_limit"] = h.to_dict()
+    return list(limit_rows(h))
 
 
 def cmd_compare(a: argparse.Namespace) -> int:
@@ -143,8 +159,16 @@ def cmd_compare(a: argparse.Namespace) -> int:
 
     scene = _load_scene(a.scene)
     out = Path(a.out) if a.out else _default_out(a.scene)
-    table, text = compare_scene(scene, out, engines=a.engines.split(","), force=a.force,
+    engines = a.engines.split(",")
+    if a.hard_sphere_limit and "lammps" not in engines:
+        raise CliError("--hard-sphere-limit: needs lammps among --engines")
+    table, text = compare_scene(scene, out, engines=engines, force=a.force,
                                 progress=not a.json)
+    if a.hard_sphere_limit:
+        rows = _hard_sphere_rows(scene, table["engines"]["lammps"], out,
+                                 a.hard_sphere_limit, a.force, a.json)
+        table["hard_sphere_limit"] = table["engines"]["lammps"]["hard_sphere_limit"]
+        text += "\n\nLAMMPS hard-sphere limit\n" + _table(rows)
     _emit(table, a.json, text)
     return 0
 
@@ -235,6 +259,11 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--dump", action="store_true",
                    help="also write replica 0 as a LAMMPS dump (xu yu zu vx vy vz) for MDAnalysis")
     r.add_argument("--json", action="store_true")
+    r.add_argument("--hard-sphere-limit", nargs="?", const="correction", default=None,
+                   choices=("correction", "richardson"),
+                   help="LAMMPS: also the t_c -> 0 estimates of D*, zeta*, phi with errors: "
+                   "'correction' (default, leading-order bias removed) or 'richardson' "
+                   "(a second run at 3x tc_over_tau, extrapolated)")
     r.set_defaults(func=cmd_run)
 
     c = sub.add_parser("compare", help="both engines on one Scene, side by side with theory")
@@ -243,6 +272,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--engines", default="edmd,lammps")
     c.add_argument("--force", action="store_true")
     c.add_argument("--json", action="store_true")
+    c.add_argument("--hard-sphere-limit", nargs="?", const="correction", default=None,
+                   choices=("correction", "richardson"),
+                   help="LAMMPS: also the t_c -> 0 estimates of D*, zeta*, phi with errors: "
+                   "'correction' (default, leading-order bias removed) or 'richardson' "
+                   "(a second run at 3x tc_over_tau, extrapolated)")
     c.set_defaults(func=cmd_compare)
 
     w = sub.add_parser("sweep", help="a grid of Scenes, in parallel, resumable")

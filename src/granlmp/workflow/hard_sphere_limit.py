@@ -30,6 +30,7 @@ from granlmp.scene import Scene
 from granlmp.theory.softness import predicted_bias
 
 __all__ = ["Estimate", "HardSphereLimit", "richardson", "corrected", "softness_term",
+           "scene_bias", "limit_for_run", "limit_rows", "RICHARDSON_FACTOR",
            "hard_sphere_limit", "SOFTNESS_REL_UNCERTAINTY", "QUANTITIES"]
 
 #: Relative uncertainty of the predicted bias b (see docs/softness.md, "Against the table").
@@ -79,7 +80,9 @@ def corrected(value: float, err: float | None, bias: float,
     return q, math.hypot(err / (1.0 + bias), q * bias_err / (1.0 + bias))
 
 
-def _bias(scene: Scene) -> Any:
+def scene_bias(scene: Scene) -> Any:
+    """:class:`granlmp.theory.softness.SoftnessBias` at the Scene's LAMMPS settings (with the
+    restitution scatter of its dt/t_c), or None for impurity scenes (not derived)."""
     st = scene.lammps_settings
     if scene.tracers.kind != "self":
         return None  # the impurity bias is not derived (docs/softness.md)
@@ -103,7 +106,7 @@ def softness_term(scene: Scene) -> tuple[float, float] | None:
     >>> 0 < e < b < 0.01
     True
     """
-    b = _bias(scene)
+    b = scene_bias(scene)
     if b is None:
         return None
     return float(b.D_einstein), abs(float(b.D_einstein)) * SOFTNESS_REL_UNCERTAINTY
@@ -121,7 +124,7 @@ def hard_sphere_limit(scene: Scene, res: dict[str, Any],
     limit: dict[str, Estimate] = {}
     trunc: dict[str, float | None] = {}
     if softer is None:
-        b = _bias(scene)
+        b = scene_bias(scene)
         for key, attr in QUANTITIES.items():
             est = raw[key]
             bias = None if b is None else getattr(b, attr)
@@ -160,3 +163,33 @@ def limit_rows(h: HardSphereLimit) -> list[tuple[str, str]]:
             continue
         rows.append((f"{key} raw -> limit", f"{pm(r.value, r.err)} -> {pm(lim.value, lim.err)}"))
     return rows
+
+
+#: The second, softer run of the Richardson route: tc_over_tau times this factor (a softer
+#: spring needs fewer steps, so the second run costs 1/RICHARDSON_FACTOR of the first).
+RICHARDSON_FACTOR = 3.0
+
+
+def limit_for_run(scene: Scene, res: dict[str, Any], out: Any, method: str = "correction",
+                  force: bool = False, progress: bool = False) -> HardSphereLimit:
+    """The hard-sphere limit of a finished LAMMPS run (``granlmp run/compare
+    --hard-sphere-limit``). ``richardson`` runs the Scene once more at RICHARDSON_FACTOR
+    times its tc_over_tau (capped at the validator's 0.1), in OUT/softer_tc<x>."""
+    if method == "correction":
+        return hard_sphere_limit(scene, res)
+    if method != "richardson":
+        raise ValueError(f"--hard-sphere-limit: must be 'correction' or 'richardson', "
+                         f"got {method!r}")
+    from pathlib import Path
+
+    from granlmp.workflow.run import run_scene
+
+    x1 = float(scene.lammps_setting("tc_over_tau"))
+    x2 = min(0.1, RICHARDSON_FACTOR * x1)
+    if x2 <= x1:
+        raise ValueError(f"lammps.tc_over_tau: {x1:g} leaves no softer setting below 0.1 "
+                         "for the Richardson extrapolation; use 'correction'")
+    sc2 = scene.replace(**{"lammps.tc_over_tau": x2})
+    res2 = run_scene(sc2, "lammps", Path(out) / f"softer_tc{x2:g}", force=force,
+                     progress=progress, plots=False)
+    return hard_sphere_limit(scene, res, softer=(sc2, res2))
