@@ -13,6 +13,13 @@ restitution scatter at the point's dt/t_c).
     python benchmarks/bench_softness.py --json --tc 3e-2,1e-2 --dt 0.05
     python benchmarks/bench_softness.py --json --tc 1e-2 --dt 0.1,0.2 --replicas 4
 
+Parallel replicas (``--speedup``): one LAMMPS Scene with --replicas replicas run with
+workers = 1 and workers = 2 (granlmp.workflow.run.replica_workers) in fresh folders; wall
+and CPU seconds of each, whether the trajectories are identical, and the load average
+before and after (the speed-up is only meaningful with the load stated)::
+
+    python benchmarks/bench_softness.py --speedup --n 1000 --replicas 4 --s-max 2
+
 Results are cached under --out, so a rerun only fills in what is missing; one JSON object
 per line (per point and quantity) with tc_over_tau, dt_over_tc, packing_fraction, alpha,
 quantity, lammps, lammps_err, edmd, edmd_err, bias, bias_err, predicted, cpu_s (LAMMPS CPU
@@ -112,6 +119,42 @@ def bench_point(args: argparse.Namespace, tc: float, dt: float) -> list[dict[str
     return rows
 
 
+def speedup(args: argparse.Namespace) -> dict[str, Any]:
+    """Serial against parallel replicas on one Scene (see module docstring)."""
+    import os
+    import shutil
+    import time
+
+    import numpy as np
+
+    from granlmp.trajectory import Trajectory
+    from granlmp.workflow.run import trajectory_path
+
+    tc = _floats(args.tc, "--tc")[0]
+    dt = _floats(args.dt, "--dt")[0]
+    sc = scene_for(args.n, args.phi, args.alpha, args.replicas, args.s_max, args.seed, tc, dt)
+    out: dict[str, Any] = {"n": args.n, "replicas": args.replicas, "tc_over_tau": tc,
+                           "dt_over_tc": dt, "s_max": args.s_max,
+                           "load_before": os.getloadavg()}
+    for w in (1, 2):
+        d = Path(args.out) / f"speedup_w{w}"
+        shutil.rmtree(d, ignore_errors=True)
+        w0 = time.perf_counter()
+        res = run_scene(sc, "lammps", d, progress=False, plots=False, workers=w)
+        out[f"wall_s_workers{w}"] = time.perf_counter() - w0
+        out[f"cpu_s_workers{w}"] = res["cpu_s"]
+    out["load_after"] = os.getloadavg()
+    out["speedup_wall"] = out["wall_s_workers1"] / out["wall_s_workers2"]
+    same = True
+    for k in range(args.replicas):
+        a = Trajectory.load(trajectory_path(Path(args.out) / "speedup_w1", "lammps", k))
+        b = Trajectory.load(trajectory_path(Path(args.out) / "speedup_w2", "lammps", k))
+        same &= all(np.array_equal(getattr(a, f), getattr(b, f))
+                    for f in ("s", "t", "T", "lnT_cooled", "pos", "vel"))
+    out["identical"] = bool(same)
+    return out
+
+
 def _floats(text: str, name: str) -> list[float]:
     try:
         return [float(x) for x in text.split(",") if x.strip()]
@@ -134,7 +177,12 @@ def main() -> None:
     ap.add_argument("--s-max", type=float, default=15.0)
     ap.add_argument("--seed", type=int, default=11)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--speedup", action="store_true",
+                    help="serial against parallel replicas (first --tc, --dt)")
     a = ap.parse_args()
+    if a.speedup:
+        print(json.dumps(speedup(a)))
+        return
     tcs, dts = _floats(a.tc, "--tc"), _floats(a.dt, "--dt")
     for tc in tcs:
         for dt in dts:

@@ -38,7 +38,7 @@ from granlmp.workflow.run import run_scene
 PROPOSED_LAMMPS = (1e-2, 0.1)
 
 REFERENCE = {"dim": 3, "n_particles": 500, "packing_fraction": 0.1, "alpha": 0.9,
-             "s_equilibrate": 3.0, "s_max": 10.0, "sample_interval": 0.02, "seed": 7}
+             "s_equilibrate": 3.0, "s_max": 10.0, "sample_interval": 0.05, "seed": 7}
 # Dense and strongly inelastic, in a box at 0.8 of the shear-instability length
 # (L_shear = 6.8 sigma at packing 0.3, alpha 0.7): a larger box grows vortices and D*
 # then measures them, not diffusion (see benchmarks/study_box_size.py).

@@ -4,9 +4,9 @@ Two routes to the t_c -> 0 limit of a quantity Q (D*, zeta*, phi):
 
 * ``correction``: Q_HS = Q/(1 + b) with b the leading-order soft-sphere bias of
   :func:`granlmp.theory.softness.predicted_bias` at the Scene's tc_over_tau (one run).
-  The error adds, in quadrature to the statistical one, the uncertainty of b itself
-  (SOFTNESS_REL_UNCERTAINTY of b, the largest relative misfit of the formula against the
-  measured table in docs/softness.md, plus its second-order remainder).
+  The error adds, in quadrature to the statistical one, the uncertainty of b itself:
+  REL_UNCERTAINTY[quantity] times b, what the measured table of docs/softness.md allows
+  (the formula's misfit there, one sigma).
 * ``richardson``: Q is linear in x = t_c/tau to first order, so two runs at x1 < x2 give
   Q_HS = (x2 Q1 - x1 Q2)/(x2 - x1), error sqrt(x2^2 e1^2 + x1^2 e2^2)/(x2 - x1). The
   neglected second-order term is not in that error: it is stated as ``truncation``,
@@ -31,10 +31,13 @@ from granlmp.theory.softness import predicted_bias
 
 __all__ = ["Estimate", "HardSphereLimit", "richardson", "corrected", "softness_term",
            "scene_bias", "limit_for_run", "limit_rows", "RICHARDSON_FACTOR",
-           "hard_sphere_limit", "SOFTNESS_REL_UNCERTAINTY", "QUANTITIES"]
+           "hard_sphere_limit", "REL_UNCERTAINTY", "QUANTITIES"]
 
-#: Relative uncertainty of the predicted bias b (see docs/softness.md, "Against the table").
-SOFTNESS_REL_UNCERTAINTY = 0.25
+#: One-sigma relative uncertainty of the predicted bias b per SoftnessBias attribute, from the
+#: measured table (docs/softness.md): zeta* and the collision count agree with the formula
+#: to 3 +- 12 % and 11 +- 6 % at t_c/tau = 3e-2 (the structure term dominates both); D*,
+#: measured less precisely, to 0.5 +- 0.6 % absolute over the table, i.e. about half of b.
+REL_UNCERTAINTY = {"zeta": 0.15, "collisions_per_s": 0.15, "D_einstein": 0.5, "phi": 0.15}
 #: result key -> attribute of SoftnessBias; phi is the impurity temperature ratio (Eq. 3.15)
 QUANTITIES = {"D_einstein": "D_einstein", "zeta_measured": "zeta", "phi_measured": "phi"}
 
@@ -109,7 +112,7 @@ def softness_term(scene: Scene) -> tuple[float, float] | None:
     b = scene_bias(scene)
     if b is None:
         return None
-    return float(b.D_einstein), abs(float(b.D_einstein)) * SOFTNESS_REL_UNCERTAINTY
+    return float(b.D_einstein), abs(float(b.D_einstein)) * REL_UNCERTAINTY["D_einstein"]
 
 
 def hard_sphere_limit(scene: Scene, res: dict[str, Any],
@@ -131,7 +134,7 @@ def hard_sphere_limit(scene: Scene, res: dict[str, Any],
             if est.value is None or bias is None:
                 limit[key], trunc[key] = Estimate(None, None), None
                 continue
-            q, e = corrected(est.value, est.err, bias, abs(bias) * SOFTNESS_REL_UNCERTAINTY)
+            q, e = corrected(est.value, est.err, bias, abs(bias) * REL_UNCERTAINTY[attr])
             limit[key] = Estimate(q, e)
             # second order: the first-order term times the first-order relative bias
             trunc[key] = abs(q * bias * bias)

@@ -26,6 +26,7 @@ from typing import Any
 from granlmp import __version__
 from granlmp.analysis import DiffusionAnalysis, Results
 from granlmp.engines import run_engine
+from granlmp.engines import run_engine as _registered_run_engine
 from granlmp.io import atomic_write_text, strict_json
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
@@ -162,7 +163,8 @@ def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = 
                 tr.write_lammps_dump(out / f"trajectory_{engine}_r0.lammpstrj")
 
     n_workers = replica_workers(engine, len(missing), workers)
-    if n_workers > 1:
+    # worker processes import the registered engines; a substituted run_engine runs here
+    if n_workers > 1 and run_engine is _registered_run_engine:
         from granlmp.workflow.parallel_replicas import run_replicas
 
         run_replicas(engine, scene, missing, out, n_workers, keep)
