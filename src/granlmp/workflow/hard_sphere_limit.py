@@ -35,8 +35,8 @@ __all__ = ["Estimate", "HardSphereLimit", "richardson", "corrected", "softness_t
 
 #: One-sigma relative uncertainty of the predicted bias b per SoftnessBias attribute, from the
 #: measured table (docs/softness.md): zeta* and the collision count agree with the formula
-#: to 3 +- 12 % and 11 +- 6 % at t_c/tau = 3e-2 (the structure term dominates both); D*,
-#: measured less precisely, to 0.5 +- 0.6 % absolute over the table, i.e. about half of b.
+#: to 2 +- 10 % and 10 +- 5 % at t_c/tau = 3e-2 (the structure term dominates both); D*
+#: to 40 +- 23 % there (+3.65 +- 0.59 % measured, +2.60 % predicted).
 REL_UNCERTAINTY = {"zeta": 0.15, "collisions_per_s": 0.15, "D_einstein": 0.5, "phi": 0.15}
 #: result key -> attribute of SoftnessBias; phi is the impurity temperature ratio (Eq. 3.15)
 QUANTITIES = {"D_einstein": "D_einstein", "zeta_measured": "zeta", "phi_measured": "phi"}
