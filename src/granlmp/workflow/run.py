@@ -146,14 +146,14 @@ def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = 
             return cached, None
     if root:
         scene.save(out / "scene.toml")
-    trajs: list[Trajectory | None] = []
+    slots: list[Trajectory | None] = []
     for k in range(scene.n_replicas):  # replicas are independent streams (seed, replica)
-        trajs.append(None if force else _load_replica(trajectory_path(out, engine, k),
+        slots.append(None if force else _load_replica(trajectory_path(out, engine, k),
                                                       scene, engine))
-    missing = [k for k, tr in enumerate(trajs) if tr is None]
+    missing = [k for k, tr in enumerate(slots) if tr is None]
 
     def keep(k: int, tr: Trajectory) -> None:
-        trajs[k] = tr
+        slots[k] = tr
         if root:
             tr.save(trajectory_path(out, engine, k))
             ck = out / f"checkpoint_{engine}_r{k}"
@@ -169,14 +169,14 @@ def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = 
 
         run_replicas(engine, scene, missing, out, n_workers, keep)
     for k in missing:
-        if trajs[k] is None:
+        if slots[k] is None:
             # an interrupted replica resumes from here (deleted once saved)
             ck = out / f"checkpoint_{engine}_r{k}"
             keep(k, run_engine(engine, scene, replica=k, progress=progress and root,
                                checkpoint=ck))
-    done = [tr for tr in trajs if tr is not None]
-    analysis = DiffusionAnalysis(done).run()
-    res = summarize(done, engine, analysis)
+    trajs = [tr for tr in slots if tr is not None]
+    analysis = DiffusionAnalysis(trajs).run()
+    res = summarize(trajs, engine, analysis)
     if plots and root:
         from granlmp.workflow.plots import plot_observables
 
