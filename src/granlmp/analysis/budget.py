@@ -333,8 +333,8 @@ def error_budget(analysis: DiffusionAnalysis, scene: Scene | None = None,
         notes["finite_size"] = "not assessed"
     conc, not_dilute = _concentration(analysis, scene, zeta_reference, notes)
     if engine == "lammps":
-        if softness is None:
-            notes["softness"] = "not assessed"
+        notes["softness"] = "not assessed" if softness is None else (
+            "leading-order soft-sphere bias of the raw value; --hard-sphere-limit removes it")
     else:
         softness = None
         notes["softness"] = "does not apply: hard spheres"

@@ -14,11 +14,11 @@ from granlmp.analysis.homogeneity import homogeneity_report
 from granlmp.io import finite_tree
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
+from granlmp.workflow.hard_sphere_limit import softness_term
 
 # Bumped whenever the analysis of unchanged trajectories would give other numbers, so
 # cached results are re-analysed (from the kept trajectories, without a rerun).
-ANALYSIS_VERSION = 11  # 11: error_budget and flags; 10: impurity term in the clustering
-# test; 9: observables honoured
+ANALYSIS_VERSION = 12
 
 # Keys scripts may rely on (documented in docs/analysis.md, "Results on disk").
 RESULT_KEYS = (
@@ -41,6 +41,14 @@ def scene_theory(scene: Scene) -> dict[str, float]:
     """The closed-form theory table (granlmp.theory) for a Scene's physics (cached)."""
     return dict(_theory(scene.dim, scene.packing_fraction, scene.alpha, scene.alpha0,
                         scene.mass_ratio, scene.size_ratio))
+
+
+def _softness(scene: Scene, engine: str) -> float | None:
+    """The raw LAMMPS D*'s leading-order soft-sphere bias (docs/softness.md), or None."""
+    if engine != "lammps":
+        return None
+    term = softness_term(scene)
+    return None if term is None else abs(term[0])
 
 
 def summarize(trajectories: list[Trajectory], engine: str,
@@ -82,7 +90,8 @@ def summarize(trajectories: list[Trajectory], engine: str,
     out["engine_meta"] = trajectories[0].meta
     out["complete"] = all(t.complete for t in trajectories)
     budgets = [error_budget(analysis, scene, engine, estimator=e, finite_size=finite_size,
-                            zeta_reference=zeta_reference) for e in ("einstein", "green_kubo")]
+                            softness=_softness(scene, engine), zeta_reference=zeta_reference)
+               for e in ("einstein", "green_kubo")]
     out["error_budget"] = finite_tree(budgets[0].to_dict()) if budgets[0] else None
     out["error_budget_green_kubo"] = finite_tree(budgets[1].to_dict()) if budgets[1] else None
     flags = list(out["homogeneity"].get("flags", []))
