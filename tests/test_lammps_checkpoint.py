@@ -1,10 +1,12 @@
 """LAMMPS engine: checkpoint on SIGINT/SIGTERM of a real run, and resume.
 
 A child process runs a short free-cooling Scene with ``checkpoint=PATH`` (the engine
-directly, or granlmp.workflow.run.run_scene); once the first periodic checkpoint exists
-the test sends SIGINT (or SIGTERM, which the child turns into KeyboardInterrupt as
-granlmp.cli does). The child must exit through KeyboardInterrupt and leave a valid
-checkpoint written at the interrupt; the run is then resumed in-process.
+directly, or granlmp.workflow.run.run_scene). After its first periodic checkpoint the child
+(through the engine's test hook) prints READY and blocks until the interrupt has reached its
+signal handler, so the signal always lands mid-run whatever the load. The test sends SIGINT
+(or SIGTERM, which the child turns into KeyboardInterrupt as granlmp.cli does) on READY.
+The child must exit through KeyboardInterrupt and leave a valid checkpoint written at the
+interrupt; the run is then resumed in-process.
 """
 
 from __future__ import annotations
@@ -15,7 +17,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 import warnings
 from pathlib import Path
 
@@ -32,21 +33,37 @@ from granlmp.lammps.checkpoint import (  # noqa: E402
     read_checkpoint,
 )
 
-# ~2-3 s of LAMMPS on one free core; the first periodic checkpoint (10 % of the 76
-# samples) appears after ~0.5 s; 8 tracers, so that run_scene can analyse it.
+# ~2-3 s of LAMMPS on one free core; the first periodic checkpoint comes after 10 % of
+# the 76 samples; 8 tracers, so that run_scene can analyse it.
 SCENE = dict(dim=3, n_particles=300, alpha=0.9, packing_fraction=0.1, s_equilibrate=0.1,
              s_max=3.0, sample_interval=0.04, cooling="free",
              lammps={"tc_over_tau": 3e-3}, tracers=dict(kind="self", count=8))
 
 CHILD = """
-import json, signal, sys
+import json, signal, sys, time
 from pathlib import Path
 from granlmp import Scene
+import granlmp.lammps.engine as engine
 
 def _sigterm(signum, frame):  # as granlmp.cli does
     raise KeyboardInterrupt
 
+def _wait_for_signal(reason, signals):
+    # after the first periodic checkpoint: tell the test, then hold the run until the
+    # deferred handler has seen the signal (a condition, not a time, so load cannot race)
+    if reason != "periodic" or engine._checkpoint_hook is None:
+        return
+    engine._checkpoint_hook = None
+    print("READY", flush=True)
+    deadline = time.monotonic() + 300
+    while signals.pending is None:
+        if time.monotonic() > deadline:
+            print("NO SIGNAL", flush=True)
+            sys.exit(3)
+        time.sleep(0.01)
+
 signal.signal(signal.SIGTERM, _sigterm)
+engine._checkpoint_hook = _wait_for_signal
 sc = Scene.from_dict(json.loads(sys.argv[1]), warn=False)
 try:
     if sys.argv[3] == "engine":
@@ -77,21 +94,21 @@ def _env() -> dict[str, str]:
 
 
 def _kill_after_first_checkpoint(ck: Path, sig: int, how: str, cwd: Path) -> str:
-    """Start the child, wait for the periodic checkpoint, send ``sig``; return stdout."""
+    """Start the child, wait for its READY (first periodic checkpoint written, run held),
+    send ``sig``; return stdout."""
     p = subprocess.Popen([sys.executable, "-c", CHILD, json.dumps(SCENE), str(ck), how],
                          cwd=cwd, env=_env(), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True)
     try:
-        t0 = time.monotonic()
-        while not ck.exists():
-            if p.poll() is not None:
-                out, err = p.communicate()
-                pytest.fail(f"child ended before its first checkpoint: {out}{err[-2000:]}")
-            if time.monotonic() - t0 > 60:
-                pytest.fail("no checkpoint after 60 s")
-            time.sleep(0.02)
+        assert p.stdout is not None
+        line = p.stdout.readline()  # blocks until READY or the child's end (EOF)
+        if line.strip() != "READY":
+            p.wait(timeout=60)
+            pytest.fail(f"child ended before its first checkpoint: {line}"
+                        f"{p.stdout.read()}{p.stderr.read()[-2000:]}")
+        assert ck.exists()
         p.send_signal(sig)
-        out, err = p.communicate(timeout=60)
+        out, err = p.communicate(timeout=300)
     finally:
         if p.poll() is None:
             p.kill()

@@ -37,6 +37,7 @@ import os
 import re
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -67,6 +68,9 @@ PIECE_WALL_S = 1.0
 PIECE_FIRST_STEPS = 500
 PIECE_MIN_STEPS = 50
 _MONITOR_FIXES = ("avgv", "avgc", "fext")
+#: Test hook, called on every rank after each checkpoint with its reason and the deferred
+#: signals (a test child blocks here until its interrupt has arrived).
+_checkpoint_hook: Callable[[str, DeferredSignals], None] | None = None
 
 
 def run(scene: Scene, replica: int = 0, progress: bool = False,
@@ -398,6 +402,8 @@ def _drive(lmp: Any, ds: Design, sampler: _Sampler, meta: dict[str, Any],
                              sampler.arrays())
         ckpt["wall"] = time.perf_counter()
         ckpt["samples"] = sampler.n
+        if _checkpoint_hook is not None:
+            _checkpoint_hook(reason, signals)
 
     def interrupted() -> None:
         save("interrupt")
