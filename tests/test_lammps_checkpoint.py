@@ -29,6 +29,7 @@ pytest.importorskip("lammps")
 
 from granlmp.lammps import run  # noqa: E402
 from granlmp.lammps.checkpoint import (  # noqa: E402
+    Checkpoint,
     LammpsCheckpointWarning,
     read_checkpoint,
 )
@@ -43,7 +44,7 @@ CHILD = """
 import json, signal, sys, time
 from pathlib import Path
 from granlmp import Scene
-import granlmp.lammps.engine as engine
+import granlmp.lammps.runner as engine
 
 def _sigterm(signum, frame):  # as granlmp.cli does
     raise KeyboardInterrupt
@@ -117,11 +118,11 @@ def _kill_after_first_checkpoint(ck: Path, sig: int, how: str, cwd: Path) -> str
     return out
 
 
-def _check_resumed(tr, sc: Scene, ck_before: dict) -> None:
-    n0 = int(ck_before["header"]["n_samples"])
+def _check_resumed(tr, sc: Scene, ck_before: Checkpoint) -> None:
+    n0 = ck_before.n_samples
     assert 1 <= n0 < sc.n_samples
     assert tr.complete and tr.n_samples == sc.n_samples
-    samples = ck_before["samples"]
+    samples = ck_before.samples
     for name, arr in (("s", tr.s), ("t", tr.t), ("T", tr.T), ("lnT_cooled", tr.lnT_cooled),
                       ("coll", tr.collisions_per_particle), ("pos", tr.pos), ("vel", tr.vel)):
         np.testing.assert_array_equal(arr[:n0], samples[name], err_msg=name)
@@ -141,13 +142,13 @@ def test_sigint_checkpoint_and_resume(tmp_path):
     ck = tmp_path / "ck.npz"
     _kill_after_first_checkpoint(ck, signal.SIGINT, "engine", tmp_path)
     before = read_checkpoint(ck, sc, 0)
-    assert before is not None and before["header"]["reason"] == "interrupt"
+    assert before is not None and before.reason == "interrupt"
     tr = run(sc, checkpoint=ck)
     _check_resumed(tr, sc, before)
     # the state was restored exactly (positions, velocities, forces, step, s sums): the
     # first sample after the resume is the uninterrupted one to rounding
     ref = run(sc)
-    n0 = int(before["header"]["n_samples"])
+    n0 = before.n_samples
     np.testing.assert_array_equal(ref.s[:n0], tr.s[:n0])
     assert abs(tr.s[n0] - ref.s[n0]) < 1e-9
     assert abs(tr.T[n0] / ref.T[n0] - 1) < 1e-6
@@ -169,7 +170,7 @@ def test_sigterm_run_scene_resumes(tmp_path):
     ck = tmp_path / "checkpoint_lammps_r0"
     _kill_after_first_checkpoint(ck, signal.SIGTERM, "run_scene", tmp_path)
     before = read_checkpoint(ck, sc, 0)
-    assert before is not None and before["header"]["reason"] == "interrupt"
+    assert before is not None and before.reason == "interrupt"
     assert not trajectory_path(tmp_path, "lammps", 0).exists()
     res = run_scene(sc, "lammps", tmp_path, progress=False, plots=False)
     assert res["cached"] is False
@@ -183,7 +184,7 @@ def test_foreign_or_broken_checkpoint_is_ignored(tmp_path):
                 lammps={"tc_over_tau": 5e-3})
     ck = tmp_path / "ck.npz"
     a = run(sc, checkpoint=ck)
-    assert read_checkpoint(ck, sc, 0)["header"]["reason"] == "complete"
+    assert read_checkpoint(ck, sc, 0).reason == "complete"
     # another replica: ignored with a warning, a fresh run of replica 1 overwrites it
     with pytest.warns(LammpsCheckpointWarning, match="replica"):
         b = run(sc, replica=1, checkpoint=ck)

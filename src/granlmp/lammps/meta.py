@@ -6,27 +6,28 @@ import math
 import time
 from typing import Any
 
+from .checkpoint import RunState
 from .inputs import Design
 from .parallel import World
 
 
-def finish_meta(counters: dict[str, int], state: dict[str, Any], wall0: float,
-                 cpu0: float, ds: Design, world: World | None) -> dict[str, Any]:
+def finish_meta(state: RunState, wall0: float, cpu0: float, ds: Design,
+                world: World | None) -> dict[str, Any]:
     """Timings (this run plus the segments before a resume), counters and the overlap and
     collision-count records. With ``world`` also the CPU time of all ranks (collective)."""
-    wall = time.perf_counter() - wall0 + float(state.get("wall_prev", 0.0))
-    cpu = time.process_time() - cpu0 + float(state.get("cpu_prev", 0.0))
-    fext = state.get("max_fext", 0.0)
-    loop = float(state.get("loop_wall", 0.0))
+    wall = time.perf_counter() - wall0 + state.wall_prev
+    cpu = time.process_time() - cpu0 + state.cpu_prev
+    fext = state.max_fext
+    loop = state.loop_wall
     out = {
         "wall_s": wall, "cpu_s": cpu,
-        "counters": dict(counters),
-        "steps_per_s": counters["steps"] / wall if wall > 0 else float("nan"),
+        "counters": state.counters(),
+        "steps_per_s": state.steps / wall if wall > 0 else float("nan"),
         # time inside LAMMPS 'run' commands only (no setup, gathers, sampling)
-        "loop_wall_s": loop, "loop_cpu_s": float(state.get("loop_cpu", 0.0)),
-        "loop_steps_per_s": counters["steps"] / loop if loop > 0 else float("nan"),
-        "steps_equilibrate": state.get("step_zero"),
-        "t_equilibrate": state.get("t_zero"),
+        "loop_wall_s": loop, "loop_cpu_s": state.loop_cpu,
+        "loop_steps_per_s": state.steps / loop if loop > 0 else float("nan"),
+        "steps_equilibrate": state.step_zero,
+        "t_equilibrate": state.t_zero,
         "max_force_component": fext,
         "max_overlap": fext / ds.kn_min,
         "max_overlap_fraction": fext / ds.kn_min / ds.sigma_min,
@@ -41,10 +42,9 @@ def finish_meta(counters: dict[str, int], state: dict[str, Any], wall0: float,
                               "fluid-fluid pair, used for all pairs)"),
         "temperature_definition": "T = sum_fluid m v^2/(d N_fluid) (no momentum dof removed)",
         "collisions_per_s_enskog": ds.omega_e / (math.sqrt(2.0) / ds.ell),
-        "checkpoints_written": int(state.get("checkpoints", 0)),
+        "checkpoints_written": state.checkpoints,
     }
     if world is not None:  # collective: only on the successful path
-        out["cpu_s_all_ranks"] = (world.sum(time.process_time() - cpu0)
-                                  + float(state.get("cpu_all_prev", 0.0)))
-        out["loop_cpu_s_all_ranks"] = world.sum(float(state.get("loop_cpu", 0.0)))
+        out["cpu_s_all_ranks"] = world.sum(time.process_time() - cpu0) + state.cpu_all_prev
+        out["loop_cpu_s_all_ranks"] = world.sum(state.loop_cpu)
     return out
