@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -151,9 +152,10 @@ def test_bad_arguments(tmp_path):
     bad.write_bytes(b"not a checkpoint")
     with pytest.raises(ValueError, match="not a readable"):
         run(sc, checkpoint=bad)
-    sc.alpha = 1.5  # mutated after validation: run() validates again
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        sc.alpha = 1.5  # a Scene cannot change after validation
     with pytest.raises(ValueError, match="alpha"):
-        run(sc)
+        dataclasses.replace(sc, alpha=1.5)  # a changed copy is validated again
 
 
 def test_inelastic_collapse_raises_not_hangs():

@@ -312,7 +312,7 @@ def test_run_trajectory(kw):
     assert np.max(np.abs(dx)) < 0.5 * tr.meta["box_length"]
     assert set(tr.monitors) == {"transverse_ratio", "structure_factor_kmin"}
     assert 0.2 < np.mean(tr.monitors["transverse_ratio"]) < 5
-    assert tr.meta["max_overlap_fraction"] < sc.lammps_setting("overlap_max")
+    assert tr.meta["max_overlap_fraction"] < sc.lammps.overlap_max
     assert tr.meta["wall_s"] > 0 and tr.meta["cpu_s"] > 0
 
 

@@ -24,8 +24,8 @@ def test_roundtrip_toml():
     assert s2 == s
     assert s2.key() == s.key()
     assert s2.alpha0 == 0.8 and s2.alpha00 == 0.8
-    assert s2.lammps_setting("dt_over_tc") == 0.02
-    assert s2.lammps_setting("overlap_max") == 0.05
+    assert s2.lammps.dt_over_tc == 0.02
+    assert s2.lammps.overlap_max == 0.05
 
 
 def test_reduced_density_alternative_and_derived():

@@ -18,31 +18,6 @@ from granlmp import __version__
 from granlmp.io import strict_json
 from granlmp.scene import Scene, SceneError, SceneWarning
 
-EXAMPLE_SCENE = """\
-# granlmp scene: self-diffusion in a dilute 3D granular gas (reduced units sigma = m = T0 = 1)
-dim = 3
-n_particles = 1000
-packing_fraction = 0.1      # or: reduced_density = n sigma^3
-alpha = 0.9                 # fluid-fluid restitution, (0, 1]
-cooling = "rescaled"        # or "free" (Haff's law)
-s_equilibrate = 5.0         # collision-number units discarded first
-s_max = 20.0                # length of the measured window in s
-sample_interval = 0.02
-seed = 1
-n_replicas = 2
-
-[tracers]
-kind = "self"               # or "impurity" with count, mass_ratio, size_ratio, alpha0
-count = 200
-
-[lammps]
-tc_over_tau = 3e-3
-dt_over_tc = 0.05
-
-[edmd]
-tc_model = 1e-5
-"""
-
 
 class CliError(Exception):
     """A user error: printed without a traceback, exit code 2."""
@@ -88,7 +63,9 @@ def cmd_theory(a: argparse.Namespace) -> int:
 
 def cmd_scene(a: argparse.Namespace) -> int:
     if a.action == "example":
-        print(EXAMPLE_SCENE, end="")
+        from granlmp.scene_reference import example_toml
+
+        print(example_toml(), end="")
         return 0
     if a.path is None:
         raise CliError("scene check: give a SCENE.toml path")
@@ -183,8 +160,9 @@ def cmd_lammps(a: argparse.Namespace) -> int:
             raise CliError("lammps input: SCENE.toml is required")
         return cmd_lammps_input(a)
     from granlmp.lammps import calibrate
+    from granlmp.scene_reference import example_toml
 
-    scene = _load_scene(a.scene) if a.scene else Scene.from_toml(EXAMPLE_SCENE)
+    scene = _load_scene(a.scene) if a.scene else Scene.from_toml(example_toml())
     res = calibrate(scene)
     rows = []
     for r in res.get("pairs", []):

@@ -36,7 +36,19 @@ except ModuleNotFoundError:  # pragma: no cover
 
 import tomli_w
 
+from granlmp.settings import (
+    EdmdSettings,
+    LammpsSettings,
+    SceneError,
+    Spec,
+    check_number,
+    check_range,
+    spec_of,
+)
 from granlmp.theory.contact import ETA_MAX, mean_free_length, number_density, sphere_volume
+
+__all__ = ["Scene", "Tracers", "SceneError", "SceneWarning", "LammpsSettings", "EdmdSettings",
+           "OBSERVABLES"]
 
 # Freezing packing fractions of the equilibrium hard-sphere / hard-disk fluid.
 # 3D: fluid-solid coexistence starts at 0.494 (Hoover & Ree, J. Chem. Phys. 49, 3609
@@ -51,43 +63,25 @@ WARN_PACKING = {3: 0.45, 2: 0.65}
 MIN_BOX_DIAMETERS = 5.0
 
 
-class SceneError(ValueError):
-    """An invalid Scene; the message names the field and its allowed range."""
-
-    def __init__(self, field_name: str, message: str):
-        self.field = field_name
-        super().__init__(f"{field_name}: {message}")
-
-
 class SceneWarning(UserWarning):
     """A valid but risky Scene (near freezing, box beyond the HCS instability)."""
 
 
-def _check_number(name: str, value: Any, *, integer: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        kind = "an integer" if integer else "a number"
-        raise SceneError(name, f"must be {kind}, got {value!r}")
-    if integer and not isinstance(value, int):
-        if not float(value).is_integer():
-            raise SceneError(name, f"must be an integer, got {value!r}")
-    if not math.isfinite(value):
-        raise SceneError(name, f"must be finite, got {value!r}")
-    return value
+_check_number = check_number
+_check_range = check_range
 
 
-def _check_range(name: str, value: float, lo: float | None, hi: float | None,
-                 lo_open: bool = False, hi_open: bool = False) -> None:
-    bad = (lo is not None and (value < lo or (lo_open and value == lo))) or (
-        hi is not None and (value > hi or (hi_open and value == hi)))
-    if bad:
-        lb = "(" if lo_open else "["
-        rb = ")" if hi_open else "]"
-        lo_s = "-inf" if lo is None else f"{lo:g}"
-        hi_s = "inf" if hi is None else f"{hi:g}"
-        raise SceneError(name, f"must be in {lb}{lo_s}, {hi_s}{rb}, got {value!r}")
+def _spec(default: Any = dataclasses.MISSING, *, doc: str, unit: str = "",
+          lo: float | None = None, hi: float | None = None, lo_open: bool = False,
+          choices: tuple[Any, ...] | None = None, note: str = "", factory: Any = None) -> Any:
+    """A Scene field with its :class:`~granlmp.settings.Spec` (doc, unit, range)."""
+    meta = {"spec": Spec(doc, unit, lo, hi, choices, lo_open, note)}
+    if factory is not None:
+        return field(default_factory=factory, metadata=meta)
+    return field(default=default, metadata=meta)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Tracers:
     """Which particles are tagged.
 
@@ -98,59 +92,33 @@ class Tracers:
     to alpha0 unless given). Keep impurities dilute: the theory is for one impurity.
     """
 
-    kind: str = "self"
-    count: int | None = None
-    mass_ratio: float = 1.0
-    size_ratio: float = 1.0
-    alpha0: float | None = None
-    alpha00: float | None = None
+    kind: str = _spec("self", doc="tagged fluid particles or impurities of another species",
+                      choices=("self", "impurity"))
+    count: int | None = _spec(None, doc="tagged particles (default: every fluid particle, "
+                              "or one impurity)", note="[1, n_particles] for self, "
+                              "[1, n_particles/10] for impurity")
+    mass_ratio: float = _spec(1.0, doc="impurity mass m0/m (1 for self)", unit="fluid masses",
+                              lo=1e-3, hi=1e3)
+    size_ratio: float = _spec(1.0, doc="impurity diameter sigma0/sigma (1 for self)",
+                              unit="fluid diameters", lo=0.05, hi=20.0)
+    alpha0: float | None = _spec(None, doc="fluid-impurity restitution (default: alpha)",
+                                 lo=0.0, hi=1.0, lo_open=True)
+    alpha00: float | None = _spec(None, doc="impurity-impurity restitution (default: alpha0)",
+                                  lo=0.0, hi=1.0, lo_open=True)
 
+    @classmethod
+    def from_table(cls, table: Any) -> Tracers:
+        """The tracers of a TOML table (unknown keys are a SceneError)."""
+        if isinstance(table, cls):
+            return table
+        if not isinstance(table, dict):
+            raise SceneError("tracers", "must be a table")
+        allowed = {f.name for f in dataclasses.fields(cls)}
+        for key in table:
+            if key not in allowed:
+                raise SceneError(f"tracers.{key}", f"unknown key; allowed {sorted(allowed)}")
+        return cls(**table)
 
-_LAMMPS_DEFAULTS: dict[str, Any] = {
-    # Hookean contact time over the mean free time at T0 (softness error). Measured
-    # (benchmarks/bench_lammps.py, 4 seeds, N = 1000): the cooling rate relative to the
-    # event-driven engine is -0.5% at 1e-3, -1% at 3e-3, -2% at 1e-2, and D* differs by
-    # less than its 3% error at all three (benchmarks/bench_time_vs_error.py); 3e-3 is the
-    # cheapest within 1%, at a third of the cost of 1e-3.
-    "tc_over_tau": 3.0e-3,
-    # Time step over the contact time (integration error, first order in dt/t_c).
-    "dt_over_tc": 0.05,
-    # Stop when an overlap exceeds this fraction of the contact distance.
-    "overlap_max": 0.05,
-    "pair_style": "gran/hooke",
-    "neighbor_skin": 0.3,
-    "omp_threads": 1,
-    # Collisions per particle between velocity rescales in the rescaled mode.
-    "rescale_interval": 0.1,
-    "keep_files": False,
-}
-
-_EDMD_DEFAULTS: dict[str, Any] = {
-    # TC model (Luding & McNamara 1998): a collision within tc of a particle's
-    # previous collision is elastic. In units of the mean free time at T0.
-    "tc_model": 1.0e-5,
-    # Collisions per particle between global velocity rescales (rescaled mode).
-    "rescale_interval": 0.1,
-    # Write a checkpoint every this many collisions per particle (0: never).
-    "checkpoint_interval": 0.0,
-    # Elastic melting of the initial lattice, in collisions per particle.
-    "melt_collisions": 5.0,
-}
-
-_LAMMPS_RANGES = {
-    "tc_over_tau": (1e-6, 0.1),
-    "dt_over_tc": (1e-4, 0.2),
-    "overlap_max": (1e-4, 0.2),
-    "neighbor_skin": (0.01, 2.0),
-    "omp_threads": (1, 256),
-    "rescale_interval": (1e-3, 10.0),
-}
-_EDMD_RANGES = {
-    "tc_model": (0.0, 0.1),
-    "rescale_interval": (1e-3, 1e3),
-    "checkpoint_interval": (0.0, 1e9),
-    "melt_collisions": (0.0, 1e4),
-}
 
 OBSERVABLES = ("msd", "vacf", "cooling", "homogeneity")
 # What each observable costs, so that a Scene that leaves one out skips it: "msd" samples the
@@ -162,31 +130,71 @@ OBSERVED_ARRAYS = {"pos": "msd", "vel": "vacf", "transverse_ratio": "homogeneity
                    "structure_factor_kmin": "homogeneity"}
 
 
-@dataclass
+@dataclass(frozen=True)
 class Scene:
-    """A validated description of one HCS run (reduced units: sigma = m = T0 = 1).
+    """A validated, immutable description of one HCS run (reduced units: sigma = m = T0 = 1).
 
     Physics: ``dim``, ``n_particles`` (fluid particles), ``packing_fraction`` (or
     ``reduced_density`` n sigma^d), ``alpha`` (fluid-fluid restitution, Eq. 2.1) and
     ``tracers``. Time in collision number s (Eq. 2.22): ``s_equilibrate`` collisions
     per particle are discarded, then samples are taken every ``sample_interval``
-    up to ``s_max`` (measured from the end of equilibration).
+    up to ``s_max`` (measured from the end of equilibration). Engine settings are typed:
+    ``scene.lammps`` (:class:`~granlmp.settings.LammpsSettings`) and ``scene.edmd``
+    (:class:`~granlmp.settings.EdmdSettings`).
+
+    Construction normalises (tables become Tracers / settings, observables a canonical
+    tuple) and validates, raising :class:`SceneError`; a Scene is frozen, so change one
+    with ``dataclasses.replace(scene, alpha=0.8)`` (validated again) or
+    :meth:`replace`, which also takes ``"lammps.tc_over_tau"``-style keys.
+
+    Example::
+
+        >>> sc = Scene(dim=3, n_particles=1000, alpha=0.9, packing_fraction=0.1,
+        ...            lammps={"tc_over_tau": 1e-3})
+        >>> sc.lammps.tc_over_tau, sc.edmd.tc_model, sc.n_tracers
+        (0.001, 1e-05, 1000)
     """
 
-    dim: int
-    n_particles: int
-    alpha: float
-    packing_fraction: float
-    tracers: Tracers = field(default_factory=Tracers)
-    cooling: str = "rescaled"
-    s_equilibrate: float = 5.0
-    s_max: float = 20.0
-    sample_interval: float = 0.1
-    seed: int = 1
-    n_replicas: int = 1
-    observables: tuple[str, ...] = ("msd", "vacf", "cooling", "homogeneity")
-    lammps: dict[str, Any] = field(default_factory=dict)
-    edmd: dict[str, Any] = field(default_factory=dict)
+    dim: int = _spec(doc="dimension", choices=(2, 3))
+    n_particles: int = _spec(doc="fluid particles (impurities come on top)", lo=2, hi=10**8)
+    alpha: float = _spec(doc="fluid-fluid coefficient of normal restitution (Eq. 2.1)",
+                         lo=0.0, hi=1.0, lo_open=True)
+    packing_fraction: float = _spec(
+        doc="fluid packing fraction (or give reduced_density = n sigma^d instead)",
+        note=f"(0, {FREEZING_PACKING[3]}] in 3D, (0, {FREEZING_PACKING[2]}] in 2D (freezing)")
+    tracers: Tracers = _spec(doc="the tagged particles ([tracers] table)", factory=Tracers)
+    cooling: str = _spec("rescaled", doc="free cooling (Haff's law) or velocities rescaled "
+                         "to T0", choices=("free", "rescaled"))
+    s_equilibrate: float = _spec(5.0, doc="discarded before sampling", unit="collision number s",
+                                 lo=0.0, hi=1e7)
+    s_max: float = _spec(20.0, doc="length of the sampled window", unit="collision number s",
+                         lo=0.0, hi=1e7, lo_open=True)
+    sample_interval: float = _spec(0.1, doc="spacing of the samples", unit="collision number s",
+                                   note="(0, s_max], at most 1e7 samples")
+    seed: int = _spec(1, doc="random seed (replica r uses SeedSequence([seed, r]))",
+                      lo=0, hi=2**63 - 1, note="[0, 2^63 - 1]")
+    n_replicas: int = _spec(1, doc="independent replicas of the run", lo=1, hi=10**5)
+    observables: tuple[str, ...] = _spec(
+        OBSERVABLES, doc="what to measure (D* needs msd or vacf)",
+        note=" ".join(f'"{o}"' for o in OBSERVABLES))
+    lammps: LammpsSettings = _spec(doc="LAMMPS settings ([lammps] table)",
+                                   factory=LammpsSettings)
+    edmd: EdmdSettings = _spec(doc="event-driven settings ([edmd] table)",
+                               factory=EdmdSettings)
+
+    def __post_init__(self) -> None:
+        # normalise first (tables to typed values, observables to their canonical order),
+        # then validate: a Scene that exists is valid and never changes
+        set_ = object.__setattr__
+        set_(self, "tracers", Tracers.from_table(self.tracers))
+        set_(self, "lammps", LammpsSettings.from_table(self.lammps))
+        set_(self, "edmd", EdmdSettings.from_table(self.edmd))
+        obs = self.observables
+        if isinstance(obs, (list, tuple)) and all(isinstance(o, str) for o in obs):
+            known = tuple(o for o in OBSERVABLES if o in obs)
+            set_(self, "observables", known + tuple(dict.fromkeys(
+                o for o in obs if o not in OBSERVABLES)))
+        self.validate(warn=False)
 
     # ------------------------------------------------------------------ derived
     @property
@@ -248,30 +256,16 @@ class Scene:
         """Sampling times in s, from the end of equilibration."""
         return [k * self.sample_interval for k in range(self.n_samples)]
 
-    def lammps_setting(self, key: str) -> Any:
-        return self.lammps.get(key, _LAMMPS_DEFAULTS[key])
-
-    def edmd_setting(self, key: str) -> Any:
-        return self.edmd.get(key, _EDMD_DEFAULTS[key])
-
-    @property
-    def lammps_settings(self) -> dict[str, Any]:
-        return {**_LAMMPS_DEFAULTS, **self.lammps}
-
-    @property
-    def edmd_settings(self) -> dict[str, Any]:
-        return {**_EDMD_DEFAULTS, **self.edmd}
-
     # --------------------------------------------------------------- validation
+    def _check(self, name: str, kind: type) -> None:
+        spec_of(Scene, name).check(name, kind, getattr(self, name))
+
     def validate(self, warn: bool = True) -> Scene:
-        """Check every field; raise :class:`SceneError` naming the first bad one."""
-        _check_number("dim", self.dim, integer=True)
-        if self.dim not in (2, 3):
-            raise SceneError("dim", f"must be 2 or 3, got {self.dim!r}")
-        _check_number("n_particles", self.n_particles, integer=True)
-        _check_range("n_particles", self.n_particles, 2, 10**8)
-        _check_number("alpha", self.alpha)
-        _check_range("alpha", self.alpha, 0.0, 1.0, lo_open=True)
+        """Check every field (SceneError naming the first bad one); with ``warn`` also
+        warn about risky choices. Changes nothing: a constructed Scene is already valid."""
+        self._check("dim", int)
+        self._check("n_particles", int)
+        self._check("alpha", float)
         _check_number("packing_fraction", self.packing_fraction)
         fr = FREEZING_PACKING[self.dim]
         _check_range("packing_fraction", self.packing_fraction, 0.0, fr, lo_open=True)
@@ -281,33 +275,18 @@ class Scene:
                 f"({fr} for d={self.dim}); Enskog theory and homogeneity are doubtful",
                 SceneWarning, stacklevel=2)
         self._validate_tracers()
-        if self.cooling not in ("free", "rescaled"):
-            raise SceneError("cooling", f"must be 'free' or 'rescaled', got {self.cooling!r}")
-        for name in ("s_equilibrate", "s_max", "sample_interval"):
-            _check_number(name, getattr(self, name))
-        _check_range("s_equilibrate", self.s_equilibrate, 0.0, 1e7)
-        _check_range("s_max", self.s_max, 0.0, 1e7, lo_open=True)
+        self._check("cooling", str)
+        self._check("s_equilibrate", float)
+        self._check("s_max", float)
+        _check_number("sample_interval", self.sample_interval)
         _check_range("sample_interval", self.sample_interval, 0.0, self.s_max, lo_open=True)
         # compared as a ratio first: a subnormal interval overflows the integer count
         if not self.s_max / self.sample_interval < 10**7:
             raise SceneError("sample_interval", f"gives more than 1e7 samples over s_max = "
                              f"{self.s_max:g}; make it at least {self.s_max / 1e7:.3g}")
-        _check_number("seed", self.seed, integer=True)
-        _check_range("seed", self.seed, 0, 2**63 - 1)
-        _check_number("n_replicas", self.n_replicas, integer=True)
-        _check_range("n_replicas", self.n_replicas, 1, 10**5)
-        if not isinstance(self.observables, (list, tuple)) or not self.observables:
-            raise SceneError("observables", f"must be a non-empty list of {OBSERVABLES}")
-        for ob in self.observables:
-            if ob not in OBSERVABLES:
-                raise SceneError("observables", f"unknown observable {ob!r}; allowed {OBSERVABLES}")
-        if "msd" not in self.observables and "vacf" not in self.observables:
-            raise SceneError("observables", "must include 'msd' or 'vacf' (D* needs one of them)")
-        self.observables = tuple(ob for ob in OBSERVABLES if ob in self.observables)
-        self._validate_engine_table("lammps", self.lammps, _LAMMPS_DEFAULTS, _LAMMPS_RANGES)
-        self._validate_engine_table("edmd", self.edmd, _EDMD_DEFAULTS, _EDMD_RANGES)
-        if self.lammps.get("pair_style", "gran/hooke") not in ("gran/hooke", "granular"):
-            raise SceneError("lammps.pair_style", "must be 'gran/hooke' or 'granular'")
+        self._check("seed", int)
+        self._check("n_replicas", int)
+        self._validate_observables()
         # Box wide enough for several diameters of the largest particle.
         big = max(1.0, self.tracers.size_ratio)
         need = MIN_BOX_DIAMETERS * big
@@ -321,10 +300,25 @@ class Scene:
             self._warn_instability()
         return self
 
+    def _validate_observables(self) -> None:
+        obs = self.observables
+        if not isinstance(obs, tuple) or not obs:
+            raise SceneError("observables", f"must be a non-empty list of {OBSERVABLES}")
+        for ob in obs:
+            if ob not in OBSERVABLES:
+                raise SceneError("observables", f"unknown observable {ob!r}; allowed {OBSERVABLES}")
+        if "msd" not in obs and "vacf" not in obs:
+            raise SceneError("observables", "must include 'msd' or 'vacf' (D* needs one of them)")
+        if obs != tuple(ob for ob in OBSERVABLES if ob in obs):  # pragma: no cover
+            raise SceneError("observables", "must be in canonical order (set on construction)")
+
     def _validate_tracers(self) -> None:
         t = self.tracers
-        if t.kind not in ("self", "impurity"):
-            raise SceneError("tracers.kind", f"must be 'self' or 'impurity', got {t.kind!r}")
+
+        def check(name: str, kind: type) -> None:
+            spec_of(Tracers, name).check(f"tracers.{name}", kind, getattr(t, name))
+
+        check("kind", str)
         if t.kind == "self":
             if t.count is not None:
                 _check_number("tracers.count", t.count, integer=True)
@@ -342,35 +336,11 @@ class Scene:
             if t.count is not None:
                 _check_number("tracers.count", t.count, integer=True)
                 _check_range("tracers.count", t.count, 1, max(1, self.n_particles // 10))
-            _check_number("tracers.mass_ratio", t.mass_ratio)
-            _check_range("tracers.mass_ratio", t.mass_ratio, 1e-3, 1e3)
-            _check_number("tracers.size_ratio", t.size_ratio)
-            _check_range("tracers.size_ratio", t.size_ratio, 0.05, 20.0)
+            check("mass_ratio", float)
+            check("size_ratio", float)
             for name in ("alpha0", "alpha00"):
-                val = getattr(t, name)
-                if val is not None:
-                    _check_number(f"tracers.{name}", val)
-                    _check_range(f"tracers.{name}", val, 0.0, 1.0, lo_open=True)
-
-    @staticmethod
-    def _validate_engine_table(name: str, table: dict, defaults: dict, ranges: dict) -> None:
-        if not isinstance(table, dict):
-            raise SceneError(name, "must be a table")
-        for key, val in table.items():
-            if key not in defaults:
-                raise SceneError(f"{name}.{key}", f"unknown key; allowed {sorted(defaults)}")
-            ref = defaults[key]
-            if isinstance(ref, bool):
-                if not isinstance(val, bool):
-                    raise SceneError(f"{name}.{key}", f"must be true or false, got {val!r}")
-            elif isinstance(ref, str):
-                if not isinstance(val, str):
-                    raise SceneError(f"{name}.{key}", f"must be a string, got {val!r}")
-            else:
-                _check_number(f"{name}.{key}", val, integer=isinstance(ref, int))
-                if key in ranges:
-                    lo, hi = ranges[key]
-                    _check_range(f"{name}.{key}", val, lo, hi)
+                if getattr(t, name) is not None:
+                    check(name, float)
 
     def _warn_instability(self) -> None:
         """Warn when L exceeds the shear or clustering instability length of the HCS."""
@@ -403,10 +373,11 @@ class Scene:
         }
         tr = {k: v for k, v in dataclasses.asdict(self.tracers).items() if v is not None}
         d["tracers"] = tr
-        if self.lammps:
-            d["lammps"] = dict(self.lammps)
-        if self.edmd:
-            d["edmd"] = dict(self.edmd)
+        # only settings that differ from their defaults, so that the key of a Scene
+        # does not depend on whether a default was spelled out
+        for name, table in (("lammps", self.lammps.to_table()), ("edmd", self.edmd.to_table())):
+            if table:
+                d[name] = table
         return d
 
     def to_toml(self) -> str:
@@ -431,6 +402,7 @@ class Scene:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], warn: bool = True) -> Scene:
+        """The Scene of a table as read from TOML (validated; ``warn``: SceneWarnings)."""
         if not isinstance(data, dict):
             raise SceneError("scene", "must be a table of keys")
         data = dict(data)
@@ -454,24 +426,12 @@ class Scene:
             if dim not in (2, 3):
                 raise SceneError("dim", f"must be 2 or 3, got {dim!r}")
             data["packing_fraction"] = n * sphere_volume(dim)
-        tr = data.get("tracers", {})
-        if not isinstance(tr, dict):
-            raise SceneError("tracers", "must be a table")
-        allowed_tr = {f.name for f in dataclasses.fields(Tracers)}
-        for key in tr:
-            if key not in allowed_tr:
-                raise SceneError(f"tracers.{key}", f"unknown key; allowed {sorted(allowed_tr)}")
-        data["tracers"] = Tracers(**tr)
-        if "observables" in data and isinstance(data["observables"], list):
-            data["observables"] = tuple(data["observables"])
-        for key in ("lammps", "edmd"):
-            if key in data and not isinstance(data[key], dict):
-                raise SceneError(key, "must be a table")
+        # tables become Tracers / settings and observables a tuple on construction
         try:
             scene = cls(**data)
         except TypeError as exc:  # pragma: no cover - guarded by the key checks above
             raise SceneError("scene", str(exc)) from None
-        return scene.validate(warn=warn)
+        return scene.validate(warn=True) if warn else scene
 
     @classmethod
     def from_toml(cls, text: str, warn: bool = True) -> Scene:

@@ -61,7 +61,7 @@ def mean_free_time(scene: Scene) -> float:
 
 def tc_time(scene: Scene) -> float:
     """TC-model time (Luding & McNamara 1998): ``tc_model`` mean free times at T0."""
-    return float(scene.edmd_setting("tc_model")) * mean_free_time(scene)
+    return float(scene.edmd.tc_model) * mean_free_time(scene)
 
 
 def build_system(scene: Scene, replica: int = 0, cell_factor: float = 1.0) -> _core.System:
@@ -99,7 +99,7 @@ class _Runner:
             self.tracers = np.arange(scene.n_particles, scene.n_total, dtype=np.int32)
         nt = len(self.tracers)
         self.monitor_on = scene.records("transverse_ratio")
-        self.checkpoint_interval = float(scene.edmd_setting("checkpoint_interval"))
+        self.checkpoint_interval = float(scene.edmd.checkpoint_interval)
         # Only what the Scene observes (Scene.records): tracer arrays for msd / vacf,
         # monitors for homogeneity.
         shapes = {"t": (m,), "T": (m,), "lnT_cooled": (m,), "collisions_per_particle": (m,),
@@ -176,7 +176,7 @@ class _Runner:
         if not resumed:
             self.system = build_system(sc, self.replica)
             self.prog["melt_target"] = int(round(
-                float(sc.edmd_setting("melt_collisions")) * self.n_total / 2.0))
+                float(sc.edmd.melt_collisions) * self.n_total / 2.0))
         sysm = self.system
         assert sysm is not None
         bar = None
@@ -196,7 +196,7 @@ class _Runner:
                 sysm.rescale_temperature(1.0)
                 every = 0
                 if sc.cooling == "rescaled":
-                    every = max(1, int(round(float(sc.edmd_setting("rescale_interval"))
+                    every = max(1, int(round(float(sc.edmd.rescale_interval)
                                              * self.n_total / 2.0)))
                 sysm.set_rescale(every, 1.0)
                 self.prog["s_eq_start"] = float(sysm.s)
@@ -277,7 +277,7 @@ class _Runner:
         momentum = (masses[:, None] * vel_all).sum(axis=0) / self.n_total
         meta = {
             "engine": "edmd", "code_version": granlmp.__version__,
-            "settings": dict(sc.edmd_settings), "tc_time": tc_time(sc),
+            "settings": sc.edmd.as_dict(), "tc_time": tc_time(sc),
             "cells_per_side": int(sysm.cells_per_side),
             "memory_bytes": memory,
             "bytes_per_particle": memory / self.n_total,

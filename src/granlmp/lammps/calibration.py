@@ -57,7 +57,7 @@ def binary_collisions(ds: Design, pairs: list[PairContact], n_phases: int = 64,
                 "boundary p p p",
                 f"region box block 0 {_f(Lx)} 0 {_f(Lx)} {_f(zlo)} {_f(zhi)}",
                 "create_box 2 box", "comm_modify vel yes",
-                f"neighbor {_f(ds.scene.lammps_setting('neighbor_skin'))} bin",
+                f"neighbor {_f(ds.scene.lammps.neighbor_skin)} bin",
                 "neigh_modify every 1 delay 0 check yes"]
         cmds += _pair_commands(ds, pairs)
         cmds += ["fix integ all nve", f"timestep {_f(ds.dt)}"]
@@ -96,7 +96,7 @@ def binary_collisions(ds: Design, pairs: list[PairContact], n_phases: int = 64,
         m_arr = lmp.numpy.extract_atom("rmass")
         r_arr[order] = rad
         m_arr[order] = mass
-        n_steps = int(math.ceil(2.5 / ds.scene.lammps_setting("dt_over_tc"))) + 5
+        n_steps = int(math.ceil(2.5 / ds.scene.lammps.dt_over_tc)) + 5
         lmp.command(f"run {n_steps} post no")
         nloc = lmp.extract_global("nlocal")
         ids = np.asarray(lmp.numpy.extract_atom("id")[:nloc])
@@ -135,7 +135,7 @@ def calibrate(scene: Scene, n_phases: int = 64, seed: int = 12345) -> dict[str, 
     pairs = ds.active_pairs  # gran/hooke implies no impurities (design() switches style)
     es = binary_collisions(ds, pairs, n_phases=n_phases, seed=seed)
     rows = []
-    r = float(scene.lammps_setting("dt_over_tc"))
+    r = float(scene.lammps.dt_over_tc)
     for p, e in zip(pairs, es, strict=True):
         diffs = np.diff(e)
         sem = float(np.std(diffs) / math.sqrt(2.0 * len(e))) if len(e) > 2 else float("nan")
@@ -152,6 +152,6 @@ def calibrate(scene: Scene, n_phases: int = 64, seed: int = 12345) -> dict[str, 
     return {
         "pairs": rows,
         "settings": {"dim": ds.dim, "tc": ds.tc, "dt": ds.dt, "dt_over_tc": r,
-                     "tc_over_tau": float(scene.lammps_setting("tc_over_tau")),
+                     "tc_over_tau": float(scene.lammps.tc_over_tau),
                      "pair_style": ds.pair_style, "n_phases": n_phases},
     }

@@ -148,22 +148,22 @@ def _finished(scene: Scene, replica: int, ck: Checkpoint) -> Trajectory:
 def _run(ds: Design, progress: bool, world: World, path: Path | None,
          resume: Checkpoint | None) -> Trajectory:
     sc = ds.scene
-    st = sc.lammps_settings
+    st = sc.lammps
     wall0, cpu0 = time.perf_counter(), time.process_time()
     run_dir: Path | None = None
-    if st["keep_files"]:
+    if st.keep_files:
         run_dir = Path("runs") / "lammps" / f"{sc.key()}_r{ds.replica}"
         if world.root:
             run_dir.mkdir(parents=True, exist_ok=True)
     text = render_input(ds)
     if run_dir is not None and world.root:
         (run_dir / "in.hcs").write_text(text)
-    meta: dict[str, Any] = {"settings": dict(st), **ds.as_meta()}
+    meta: dict[str, Any] = {"settings": st.as_dict(), **ds.as_meta()}
     try:
         meta.update(lammps_version())
     except Exception:  # noqa: BLE001 - version facts are optional
         pass
-    lmp = new_lammps(omp_threads=int(st["omp_threads"]), comm=world.comm)
+    lmp = new_lammps(omp_threads=int(st.omp_threads), comm=world.comm)
     try:
         nranks = int(lmp.extract_setting("world_size"))
         if nranks != world.size:

@@ -34,6 +34,7 @@ import numpy as np
 import granlmp
 from granlmp.initial import best_lattice, impurity_lattice, lattice_basis
 from granlmp.scene import Scene, SceneWarning
+from granlmp.settings import LammpsSettings, spec_of
 from granlmp.theory import chi, enskog_frequency, time_of_collision_number, zeta_star
 
 from .contact import PairContact, pair_contact, peak_overlap
@@ -146,31 +147,18 @@ class Design:
 def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Design:
     """Derive and validate the LAMMPS parameters of ``scene`` (replica ``replica``).
 
-    Raises :class:`LammpsSettingsError` naming the setting and its allowed range when the
-    settings cannot give a faithful run: dt above t_c/5, or a stiffness whose expected
-    peak overlap (approach speed 3 sqrt(2 T0/m_eff), exact spring-dashpot peak) exceeds
+    The ranges of the single settings are checked by the Scene (:mod:`granlmp.settings`);
+    here :class:`LammpsSettingsError` names the setting and its allowed range when their
+    combination cannot give a faithful run: a stiffness whose expected peak overlap
+    (approach speed 3 sqrt(2 T0/m_eff), exact spring-dashpot peak) exceeds
     ``overlap_max`` times the contact distance.
     """
     if not isinstance(replica, int) or isinstance(replica, bool) or replica < 0:
         raise LammpsSettingsError("replica", f"must be an integer >= 0, got {replica!r}")
     d = scene.dim
-    st = scene.lammps_settings
-    tc_over_tau = float(st["tc_over_tau"])
-    dt_over_tc = float(st["dt_over_tc"])
-    overlap_max = float(st["overlap_max"])
-    if not (0.0 < dt_over_tc <= 0.2):
-        raise LammpsSettingsError("lammps.dt_over_tc",
-                                  f"must be in (0, 0.2] (dt at most t_c/5), got {dt_over_tc!r}")
-    if not (0.0 < tc_over_tau <= 0.1):
-        raise LammpsSettingsError("lammps.tc_over_tau", f"must be in (0, 0.1], got {tc_over_tau!r}")
-    if not (0.0 < overlap_max <= 0.2):
-        raise LammpsSettingsError("lammps.overlap_max", f"must be in (0, 0.2], got {overlap_max!r}")
-    omp = st["omp_threads"]
-    if not isinstance(omp, int) or omp < 1:
-        raise LammpsSettingsError("lammps.omp_threads", f"must be an integer >= 1, got {omp!r}")
-    skin = float(st["neighbor_skin"])
-    if not (0.0 < skin <= 2.0):
-        raise LammpsSettingsError("lammps.neighbor_skin", f"must be in (0, 2], got {skin!r}")
+    st = scene.lammps  # types and ranges checked once, by the Scene (granlmp.settings)
+    tc_over_tau = float(st.tc_over_tau)
+    dt_over_tc = float(st.dt_over_tc)
 
     phi = scene.packing_fraction
     n = scene.number_density
@@ -186,40 +174,9 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
     if n_imp == 0:
         m0, s0 = 1.0, 1.0
     notes: list[str] = []
-
-    style = st["pair_style"]
-    if style not in ("gran/hooke", "granular"):
-        raise LammpsSettingsError("lammps.pair_style",
-                                  f"must be 'gran/hooke' or 'granular', got {style!r}")
-    if n_imp > 0 and style == "gran/hooke":
-        style = "granular"
-        msg = ("pair_style gran/hooke has one k_n and one gamma_n for all pairs; "
-               "impurities need per-pair coefficients, so pair_style granular is used")
-        notes.append(msg)
-        if "pair_style" in scene.lammps:  # asked for explicitly: say so
-            warnings.warn(f"lammps.pair_style: {msg}", SceneWarning, stacklevel=2)
-
-    try:
-        pairs = [
-            pair_contact((1, 1), "fluid-fluid", 1.0, 1.0, 1.0, 1.0, scene.alpha, tc, dt),
-            pair_contact((1, 2), "fluid-impurity", 1.0, m0, 1.0, s0, scene.alpha0, tc, dt),
-            pair_contact((2, 2), "impurity-impurity", m0, m0, s0, s0, scene.alpha00, tc, dt),
-        ]
-    except ValueError as exc:
-        raise LammpsSettingsError("lammps.dt_over_tc", str(exc)) from None
-    active = pairs if n_imp > 0 else pairs[:1]
-    for p in active:
-        g = OVERLAP_CHECK_SPEEDS * math.sqrt(2.0 / p.meff)
-        ov = peak_overlap(g, p.e_lammps, tc) / p.sigma
-        if ov > overlap_max:
-            tc_ok = tc_over_tau * overlap_max / ov
-            raise LammpsSettingsError(
-                "lammps.tc_over_tau",
-                f"{tc_over_tau:g} gives an expected peak overlap of {ov:.3g} contact distances "
-                f"for the {p.name} pair (approach speed {OVERLAP_CHECK_SPEEDS:g} sqrt(2 T0/m_eff)"
-                f"), above lammps.overlap_max = {overlap_max:g}; use tc_over_tau <= {tc_ok:.3g} "
-                f"or raise overlap_max (at most 0.2)")
-
+    style = _pair_style(scene, n_imp, notes)
+    pairs = _pairs(scene, m0, s0, tc, dt)
+    _check_overlap(scene, pairs if n_imp > 0 else pairs[:1], tc)
     L = scene.box_length
     if placement is None:
         random_ok = (phi <= RANDOM_PLACEMENT_MAX[d]
@@ -227,35 +184,15 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
         placement = "random" if random_ok else "lattice"
     if placement not in ("random", "lattice"):
         raise ValueError(f"placement must be 'random' or 'lattice', got {placement!r}")
-    lattice = None
-    imp_sites = None
     seeds = _seeds(scene.seed, replica)
-    if placement == "lattice" and n_imp == 0:
-        name, counts, a = best_lattice(d, scene.n_particles, L)
-        lattice = (name, counts)
-        if a < 1.0 + 1e-6:
-            raise LammpsSettingsError(
-                "packing_fraction",
-                f"a lattice start needs a spacing >= 1 sigma, the box gives {a:.4g}; "
-                "lower packing_fraction")
-    elif placement == "lattice":
-        # Impurities on random sites, fluid sites within contact of one left empty, as in
-        # the event-driven engine's start (so a large impurity needs no wide lattice).
-        plan = impurity_lattice(d, scene.n_particles, n_imp, L, s0,
-                                np.random.default_rng(seeds[2]))
-        if plan is None:
-            raise LammpsSettingsError(
-                "packing_fraction",
-                f"no overlap-free lattice start holds {n_imp} impurities of size_ratio "
-                f"{s0:g} among {scene.n_particles} fluid particles at this packing; lower "
-                "packing_fraction or tracers.size_ratio")
-        lattice, imp_sites = (plan.name, plan.counts), plan.impurities
-
+    lattice, imp_sites = None, None
+    if placement == "lattice":
+        lattice, imp_sites = _lattice(scene, n_imp, s0, seeds[2])
     ds_rescale = 0.0
     if scene.cooling == "rescaled":
         # rescale_interval is in collisions per particle; convert with omega_E/nu_c.
         nu_c = math.sqrt(2.0) / ell
-        ds_rescale = float(st["rescale_interval"]) * nu_c / omega_e
+        ds_rescale = float(st.rescale_interval) * nu_c / omega_e
     return Design(
         scene=scene, replica=replica, dim=d, n_fluid=scene.n_particles, n_imp=n_imp,
         box_length=L, number_density=n, ell=ell, chi=chi_c, omega_e=omega_e, tau=tau, tc=tc,
@@ -263,6 +200,74 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
         seeds=seeds, nevery=max(1, round(1.0 / (3.0 * dt_over_tc))),
         ncontact=max(1, round(1.0 / dt_over_tc)), ds_rescale=ds_rescale, notes=notes,
         lattice=lattice, impurity_sites=imp_sites)
+
+
+def _pairs(scene: Scene, m0: float, s0: float, tc: float, dt: float) -> list[PairContact]:
+    """The contact of every type pair (fluid-fluid, fluid-impurity, impurity-impurity)."""
+    try:
+        return [
+            pair_contact((1, 1), "fluid-fluid", 1.0, 1.0, 1.0, 1.0, scene.alpha, tc, dt),
+            pair_contact((1, 2), "fluid-impurity", 1.0, m0, 1.0, s0, scene.alpha0, tc, dt),
+            pair_contact((2, 2), "impurity-impurity", m0, m0, s0, s0, scene.alpha00, tc, dt),
+        ]
+    except ValueError as exc:
+        raise LammpsSettingsError("lammps.dt_over_tc", str(exc)) from None
+
+
+def _check_overlap(scene: Scene, active: list[PairContact], tc: float) -> None:
+    """LammpsSettingsError when the expected peak overlap exceeds lammps.overlap_max."""
+    tc_over_tau = float(scene.lammps.tc_over_tau)
+    overlap_max = float(scene.lammps.overlap_max)
+    for p in active:
+        g = OVERLAP_CHECK_SPEEDS * math.sqrt(2.0 / p.meff)
+        ov = peak_overlap(g, p.e_lammps, tc) / p.sigma
+        if ov > overlap_max:
+            tc_ok = tc_over_tau * overlap_max / ov
+            hi = spec_of(LammpsSettings, "overlap_max").hi
+            raise LammpsSettingsError(
+                "lammps.tc_over_tau",
+                f"{tc_over_tau:g} gives an expected peak overlap of {ov:.3g} contact distances "
+                f"for the {p.name} pair (approach speed {OVERLAP_CHECK_SPEEDS:g} sqrt(2 T0/m_eff)"
+                f"), above lammps.overlap_max = {overlap_max:g}; use tc_over_tau <= {tc_ok:.3g} "
+                f"or raise overlap_max (at most {hi:g})")
+
+
+def _lattice(scene: Scene, n_imp: int, s0: float, seed: int
+             ) -> tuple[tuple[str, tuple[int, ...]], np.ndarray | None]:
+    """The lattice start: (name, cell counts) and the impurity sites (None without)."""
+    d, L = scene.dim, scene.box_length
+    if n_imp == 0:
+        name, counts, a = best_lattice(d, scene.n_particles, L)
+        if a < 1.0 + 1e-6:
+            raise LammpsSettingsError(
+                "packing_fraction",
+                f"a lattice start needs a spacing >= 1 sigma, the box gives {a:.4g}; "
+                "lower packing_fraction")
+        return (name, counts), None
+    # Impurities on random sites, fluid sites within contact of one left empty, as in
+    # the event-driven engine's start (so a large impurity needs no wide lattice).
+    plan = impurity_lattice(d, scene.n_particles, n_imp, L, s0, np.random.default_rng(seed))
+    if plan is None:
+        raise LammpsSettingsError(
+            "packing_fraction",
+            f"no overlap-free lattice start holds {n_imp} impurities of size_ratio "
+            f"{s0:g} among {scene.n_particles} fluid particles at this packing; lower "
+            "packing_fraction or tracers.size_ratio")
+    return (plan.name, plan.counts), plan.impurities
+
+
+def _pair_style(scene: Scene, n_imp: int, notes: list[str]) -> str:
+    """The pair style used: lammps.pair_style, where 'auto' is gran/hooke unless impurities
+    need per-pair coefficients (pair_style granular)."""
+    style = scene.lammps.pair_style
+    if n_imp == 0 or style == "granular":
+        return "granular" if style == "granular" else "gran/hooke"
+    msg = ("pair_style gran/hooke has one k_n and one gamma_n for all pairs; "
+           "impurities need per-pair coefficients, so pair_style granular is used")
+    notes.append(msg)
+    if style == "gran/hooke":  # asked for explicitly: say so
+        warnings.warn(f"lammps.pair_style: {msg}", SceneWarning, stacklevel=3)
+    return "granular"
 
 
 def _f(x: float) -> str:
@@ -429,7 +434,7 @@ def render_input(ds: Design, dump_file: str | None = None) -> str:
         "M0": _f(m0), "SIGMA0": _f(s0), "ELL": _f(ds.ell),
         "SEEDPOS": str(ds.seeds[0]), "SEEDVEL": str(ds.seeds[1]),
         "TC": _f(ds.tc), "TCCOUNT": _f(p11.tc_discrete), "DT": _f(ds.dt),
-        "SKIN": _f(sc.lammps_setting("neighbor_skin")),
+        "SKIN": _f(sc.lammps.neighbor_skin),
         "NEVERY": str(ds.nevery), "NCONTACT": str(ds.ncontact),
         "NEQUIL": str(counts["nequil"]), "NPROD": str(counts["nprod"]),
         "NTHERMO": str(counts["nthermo"]), "NRESCALE": str(counts["nrescale"]),
@@ -474,6 +479,6 @@ def write_input(scene: Scene, path: str | Path, replica: int = 0) -> Path:
 
     ds = design(scene, replica)
     p = Path(path)
-    dump = f"{p.stem}.lammpstrj" if scene.lammps_setting("keep_files") else None
+    dump = f"{p.stem}.lammpstrj" if scene.lammps.keep_files else None
     atomic_write_text(p, render_input(ds, dump_file=dump))
     return p

@@ -231,7 +231,7 @@ class Runner:
         st = self.state
         st.max_fext = max(st.max_fext, fext)
         ov = fext / self.ds.kn_min / self.ds.sigma_min
-        overlap_max = float(self.sc.lammps_setting("overlap_max"))
+        overlap_max = float(self.sc.lammps.overlap_max)
         if ov > overlap_max:
             raise self.fail(f"largest overlap estimate {ov:.3g} contact distances exceeds "
                             f"lammps.overlap_max = {overlap_max:g} at step {st.step} "
@@ -383,7 +383,7 @@ class Runner:
             self._next_event(bar)
 
     def finish(self) -> Trajectory:
-        if self.sc.lammps_setting("keep_files"):
+        if self.sc.lammps.keep_files:
             out = Path("runs") / "lammps" / f"{self.sc.key()}_r{self.ds.replica}" / "final.data"
             self.lmp.command(f"write_data {out}")
         self.save("complete")
