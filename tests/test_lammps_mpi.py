@@ -56,7 +56,7 @@ if comm.rank == 0:
 """
 
 CHILD_RESUME = """
-import json, os, shutil, signal, sys, threading, time
+import json, os, shutil, signal, sys
 import numpy as np
 from mpi4py import MPI
 from granlmp import Scene
@@ -65,12 +65,14 @@ from granlmp.lammps import run
 sc = Scene.from_dict(json.loads(sys.argv[1]), warn=False)
 ck = sys.argv[2]
 comm = MPI.COMM_WORLD
-if comm.rank == 0:  # Ctrl-C reaches rank 0 only, after the first periodic checkpoint
-    def _kill():
-        while not os.path.exists(ck):
-            time.sleep(0.01)
-        os.kill(os.getpid(), signal.SIGINT)
-    threading.Thread(target=_kill, daemon=True).start()
+if comm.rank == 0:  # Ctrl-C reaches rank 0 only, right at its first periodic checkpoint
+    import granlmp.lammps.runner as runner
+
+    def _interrupt(reason, signals):  # mid-run by construction, whatever the load
+        if reason == "periodic" and runner._checkpoint_hook is not None:
+            runner._checkpoint_hook = None
+            os.kill(os.getpid(), signal.SIGINT)
+    runner._checkpoint_hook = _interrupt
 try:
     run(sc, checkpoint=ck)
     stopped = False
@@ -100,7 +102,8 @@ def _scene(**kw) -> Scene:
 def _mpirun(code: str, *args: str, cwd: Path) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1")
     r = subprocess.run([MPIEXEC, "-n", "2", sys.executable, "-c", code, *args], cwd=cwd,
-                       env=env, capture_output=True, text=True, timeout=180)
+                       env=env, capture_output=True, text=True,
+                       timeout=600)  # a hang guard: ranks that busy-wait crawl on a loaded machine
     lines = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
     assert r.returncode == 0 and lines, (r.returncode, r.stdout[-2000:], r.stderr[-3000:])
     return json.loads(lines[-1][7:])

@@ -184,11 +184,19 @@ class Runner:
             "mpi_ranks_before": ck.mpi_ranks, "mpi_ranks": self.world.size}]
 
     # ------------------------------------------------------- s and collisions
+    def _avgv(self) -> float:
+        """The current fix avgv's own running mean of sqrt(2T)."""
+        return float(self.lmp.extract_fix("avgv", 0, 0))
+
+    def _avgc(self) -> float:
+        """The current fix avgc's own running mean of the contact count."""
+        return float(self.lmp.extract_fix("avgc", 0, 0))
+
     def _speed_mean(self) -> tuple[float, int]:
-        return self.speed.mean(self.state.step, lambda: self.lmp.extract_fix("avgv", 0, 0))
+        return self.speed.mean(self.state.step, self._avgv)
 
     def _contacts_mean(self) -> tuple[float, int]:
-        return self.contacts.mean(self.state.step, lambda: self.lmp.extract_fix("avgc", 0, 0))
+        return self.contacts.mean(self.state.step, self._avgc)
 
     def s_now(self) -> float:
         """s since step 0: <sqrt(2T)> step dt / l (Eq. 2.22)."""
@@ -317,10 +325,8 @@ class Runner:
         arrays = AtomArrays(x=atoms.x(), v=atoms.v(), f=atoms.gather("f", 1, 3),
                             image=atoms.image(), type=self.typ)
         st = self.state
-        speed_fix = lambda: self.lmp.extract_fix("avgv", 0, 0)  # noqa: E731
-        contacts_fix = lambda: self.lmp.extract_fix("avgc", 0, 0)  # noqa: E731
-        st.speed_sum, st.speed_n = self.speed.totals(st.step, speed_fix)
-        st.contacts_sum, st.contacts_n = self.contacts.totals(st.step, contacts_fix)
+        st.speed_sum, st.speed_n = self.speed.totals(st.step, self._avgv)
+        st.contacts_sum, st.contacts_n = self.contacts.totals(st.step, self._avgc)
         if self.contacts.fix_samples(st.step) > 0 and st.step % self.ds.ncontact == 0:
             st.contacts_last = float(self.lmp.extract_compute("ncons", 0, 0))
         st.checkpoints += 1
