@@ -79,8 +79,8 @@ def bench_scene(name: str, base: dict, out: Path, lammps_grid: list[tuple[float,
 
 def lammps_default(base: dict) -> tuple[float, float]:
     """The (tc_over_tau, dt_over_tc) a Scene without a [lammps] table runs with."""
-    st = Scene.from_dict(base, warn=False).lammps_settings
-    return float(st["tc_over_tau"]), float(st["dt_over_tc"])
+    st = Scene.from_dict(base, warn=False).lammps
+    return float(st.tc_over_tau), float(st.dt_over_tc)
 
 
 def bench_defaults(base: dict, out: Path, replicas: int) -> list[dict]:

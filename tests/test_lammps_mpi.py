@@ -65,19 +65,14 @@ from granlmp.lammps import run
 sc = Scene.from_dict(json.loads(sys.argv[1]), warn=False)
 ck = sys.argv[2]
 comm = MPI.COMM_WORLD
-write = engine.write_checkpoint  # rank 0 writes the checkpoints
-fired = []
+if comm.rank == 0:  # Ctrl-C reaches rank 0 only, right at its first periodic checkpoint
+    import granlmp.lammps.runner as runner
 
-def write_then_interrupt(*args, **kw):
-    # Ctrl-C reaches rank 0 only, right after the first (periodic) checkpoint: the run is
-    # then mid-way by construction, and the deferred handler stops it at the next piece.
-    write(*args, **kw)
-    if not fired:
-        fired.append(True)
-        os.kill(os.getpid(), signal.SIGINT)
-
-if comm.rank == 0:
-    engine.write_checkpoint = write_then_interrupt
+    def _interrupt(reason, signals):  # mid-run by construction, whatever the load
+        if reason == "periodic" and runner._checkpoint_hook is not None:
+            runner._checkpoint_hook = None
+            os.kill(os.getpid(), signal.SIGINT)
+    runner._checkpoint_hook = _interrupt
 try:
     run(sc, checkpoint=ck)
     stopped = False
@@ -102,7 +97,8 @@ if comm.rank == 0:
 def _mpirun(code: str, *args: str, cwd: Path) -> dict:
     env = dict(os.environ, OMP_NUM_THREADS="1")
     r = subprocess.run([MPIEXEC, "-n", "2", sys.executable, "-c", code, *args], cwd=cwd,
-                       env=env, capture_output=True, text=True, timeout=900)
+                       env=env, capture_output=True, text=True,
+                       timeout=600)  # a hang guard: ranks that busy-wait crawl on a loaded machine
     lines = [ln for ln in r.stdout.splitlines() if ln.startswith("RESULT ")]
     assert r.returncode == 0 and lines, (r.returncode, r.stdout[-2000:], r.stderr[-3000:])
     return json.loads(lines[-1][7:])

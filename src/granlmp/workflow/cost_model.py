@@ -87,7 +87,7 @@ def _fft_work(scene: Scene) -> float:
 def engine_work(scene: Scene, engine: str) -> float:
     """Per replica: particle-collisions (event-driven) or atom-steps (LAMMPS)."""
     if engine == "edmd":
-        c_pp = float(scene.edmd_setting("melt_collisions")) + collisions_per_unit_s(
+        c_pp = float(scene.edmd.melt_collisions) + collisions_per_unit_s(
             scene.dim, scene.packing_fraction) * (scene.s_equilibrate + scene.s_max)
         return scene.n_total * c_pp
     if engine == "lammps":

@@ -86,16 +86,16 @@ def corrected(value: float, err: float | None, bias: float,
 def scene_bias(scene: Scene) -> Any:
     """:class:`granlmp.theory.softness.SoftnessBias` at the Scene's LAMMPS settings (with the
     restitution scatter of its dt/t_c), or None for impurity scenes (not derived)."""
-    st = scene.lammps_settings
+    st = scene.lammps
     if scene.tracers.kind != "self":
         return None  # the impurity bias is not derived (docs/softness.md)
     from granlmp.lammps.contact import fit_damping_restitution, verlet_collision
 
-    r = float(st["dt_over_tc"])
+    r = float(st.dt_over_tc)
     e_in = fit_damping_restitution(scene.alpha, r) if scene.alpha < 1.0 else 1.0
     e = verlet_collision(e_in, r)[0]
     return predicted_bias(scene.dim, scene.packing_fraction, scene.alpha,
-                          float(st["tc_over_tau"]), var_e=float(e.var()))
+                          float(st.tc_over_tau), var_e=float(e.var()))
 
 
 def softness_term(scene: Scene) -> tuple[float, float] | None:
@@ -123,7 +123,7 @@ def hard_sphere_limit(scene: Scene, res: dict[str, Any],
     another tc_over_tau and its results): Richardson extrapolation of the two.
     """
     raw = {k: Estimate(res.get(k), res.get(f"{k}_err")) for k in QUANTITIES}
-    x1 = float(scene.lammps_setting("tc_over_tau"))
+    x1 = float(scene.lammps.tc_over_tau)
     limit: dict[str, Estimate] = {}
     trunc: dict[str, float | None] = {}
     if softer is None:
@@ -140,7 +140,7 @@ def hard_sphere_limit(scene: Scene, res: dict[str, Any],
             trunc[key] = abs(q * bias * bias)
         return HardSphereLimit("correction", (x1,), raw, limit, trunc)
     sc2, res2 = softer
-    x2 = float(sc2.lammps_setting("tc_over_tau"))
+    x2 = float(sc2.lammps.tc_over_tau)
     for key in QUANTITIES:
         q1, e1 = res.get(key), res.get(f"{key}_err")
         q2, e2 = res2.get(key), res2.get(f"{key}_err")
@@ -187,7 +187,7 @@ def limit_for_run(scene: Scene, res: dict[str, Any], out: Any, method: str = "co
 
     from granlmp.workflow.run import run_scene
 
-    x1 = float(scene.lammps_setting("tc_over_tau"))
+    x1 = float(scene.lammps.tc_over_tau)
     x2 = min(0.1, RICHARDSON_FACTOR * x1)
     if x2 <= x1:
         raise ValueError(f"lammps.tc_over_tau: {x1:g} leaves no softer setting below 0.1 "
