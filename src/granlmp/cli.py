@@ -135,7 +135,8 @@ def cmd_run(a: argparse.Namespace) -> int:
 def _hard_sphere_rows(scene: Scene, res: dict[str, Any], out: Path, method: str,
                       force: bool, quiet: bool) -> list[tuple[str, Any]]:
     """Add the hard-sphere limit of a LAMMPS result to ``res``; its table rows."""
-    from granlmp.workflow.hard_sphere_limit import limit_for_run, limit_rows
+    from granlmp.workflow.hard_sphere_limit import limit_rows
+    from granlmp.workflow.hard_sphere_run import limit_for_run
 
     h = limit_for_run(scene, res, out, method, force=force, progress=not quiet)
     res["hard_sphere_limit"] = h.to_dict()

@@ -30,7 +30,7 @@ from granlmp.scene import Scene
 from granlmp.theory.softness import predicted_bias
 
 __all__ = ["Estimate", "HardSphereLimit", "richardson", "corrected", "softness_term",
-           "scene_bias", "limit_for_run", "limit_rows", "RICHARDSON_FACTOR",
+           "scene_bias", "limit_rows",
            "hard_sphere_limit", "REL_UNCERTAINTY", "QUANTITIES"]
 
 #: One-sigma relative uncertainty of the predicted bias b per SoftnessBias attribute, from the
@@ -166,33 +166,3 @@ def limit_rows(h: HardSphereLimit) -> list[tuple[str, str]]:
             continue
         rows.append((f"{key} raw -> limit", f"{pm(r.value, r.err)} -> {pm(lim.value, lim.err)}"))
     return rows
-
-
-#: The second, softer run of the Richardson route: tc_over_tau times this factor (a softer
-#: spring needs fewer steps, so the second run costs 1/RICHARDSON_FACTOR of the first).
-RICHARDSON_FACTOR = 3.0
-
-
-def limit_for_run(scene: Scene, res: dict[str, Any], out: Any, method: str = "correction",
-                  force: bool = False, progress: bool = False) -> HardSphereLimit:
-    """The hard-sphere limit of a finished LAMMPS run (``granlmp run/compare
-    --hard-sphere-limit``). ``richardson`` runs the Scene once more at RICHARDSON_FACTOR
-    times its tc_over_tau (capped at the validator's 0.1), in OUT/softer_tc<x>."""
-    if method == "correction":
-        return hard_sphere_limit(scene, res)
-    if method != "richardson":
-        raise ValueError(f"--hard-sphere-limit: must be 'correction' or 'richardson', "
-                         f"got {method!r}")
-    from pathlib import Path
-
-    from granlmp.workflow.run import run_scene
-
-    x1 = float(scene.lammps.tc_over_tau)
-    x2 = min(0.1, RICHARDSON_FACTOR * x1)
-    if x2 <= x1:
-        raise ValueError(f"lammps.tc_over_tau: {x1:g} leaves no softer setting below 0.1 "
-                         "for the Richardson extrapolation; use 'correction'")
-    sc2 = scene.replace(**{"lammps.tc_over_tau": x2})
-    res2 = run_scene(sc2, "lammps", Path(out) / f"softer_tc{x2:g}", force=force,
-                     progress=progress, plots=False)
-    return hard_sphere_limit(scene, res, softer=(sc2, res2))
