@@ -30,9 +30,13 @@ count = 20
 
 # Runs the CLI in a child; the hook blocks the run at a chosen point until a signal comes.
 CHILD = r"""
-import json, os, sys, time
+import json, os, signal, sys, time
 import granlmp.edmd.engine as engine
 from granlmp.cli import main
+
+# Ctrl-C as at a terminal even when the test runner was started with SIGINT ignored
+# (a background job: Python then installs no KeyboardInterrupt handler)
+signal.signal(signal.SIGINT, signal.default_int_handler)
 
 ready_fd, phase, k_min = int(sys.argv[1]), sys.argv[2], int(sys.argv[3])
 

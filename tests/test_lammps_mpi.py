@@ -62,6 +62,8 @@ from granlmp import Scene
 import granlmp.lammps.engine as engine
 from granlmp.lammps import run
 
+# Ctrl-C as at a terminal even when the test runner was started with SIGINT ignored
+signal.signal(signal.SIGINT, signal.default_int_handler)
 sc = Scene.from_dict(json.loads(sys.argv[1]), warn=False)
 ck = sys.argv[2]
 comm = MPI.COMM_WORLD
