@@ -20,8 +20,9 @@ numbers are the defaults of :class:`PlanRules`):
   give the relative spread of D* between replicas, sigma_1, the fit-window drift (the
   error budget's late-minus-early rule) and the concentration term. The statistical
   term of B replicas is t_B sigma_1/sqrt(B) (t_B the Student factor the analysis
-  applies); the drift counts once B replicas resolve it at 2 sigma. B is the smallest
-  number >= 8 that keeps the total (quadrature) at most the target;
+  applies); the fit-window term is the probe's drift (counted even where the run's
+  rule will not resolve it). B is the smallest number >= 8 that keeps the total
+  (quadrature) at most the target;
 * CPU from :mod:`granlmp.workflow.cost_model` (calibrated on this machine, cached).
 
 Where the target is not above the systematic floor (the drift and concentration terms,
@@ -326,32 +327,19 @@ def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_
 
 
 # ------------------------------------------------------------------------- plan
-def predicted_fit_window(probe: Probe, b: int) -> float:
-    """What the fit-window rule (late minus early half, counted when resolved at 2 sigma)
-    will report for B replicas: the probe's drift, whose block error shrinks as
-    sqrt(R_probe/B); 0 while it stays unresolved."""
-    from granlmp.analysis.budget import DRIFT_LEVEL
-
-    if probe.drift_err <= 0.0:
-        return 0.0
-    sd_b = probe.drift_err / _student(probe.n_replicas) * math.sqrt(probe.n_replicas / b)
-    from scipy import stats
-
-    t_lim = float(stats.t.ppf(0.5 + DRIFT_LEVEL / 2, max(b - 1, 1)))
-    return abs(probe.drift) if abs(probe.drift) > t_lim * sd_b else 0.0
-
-
 def predicted_budget(probe: Probe, b: int, engine: str) -> ErrorBudget:
     """The error budget of B replicas of the probed Scene."""
     pb = probe.budget
     notes = dict(pb.notes)
     notes["statistical"] = (f"{b} replicas x sigma_1 = {probe.rel_sd_replica:.3g} per "
                             f"replica (probe of {probe.n_replicas} replicas), Student-t")
-    notes["fit_window"] = (f"probe drift {probe.drift:+.2%} ± {probe.drift_err:.2%}, "
-                           "counted when resolved at 2 sigma with this many replicas")
+    # the probe's drift counts whether or not the run will resolve it: it is the best
+    # estimate of the window's systematic, and the total never undercuts the floor
+    notes["fit_window"] = (f"probe drift {probe.drift:+.2%} ± {probe.drift_err:.2%} "
+                           "(late - early half of the window)")
     return ErrorBudget(statistical=_student(b) * probe.rel_sd_replica / math.sqrt(b),
                        statistical_uncertainty=1 / math.sqrt(2 * (b - 1)),
-                       fit_window=predicted_fit_window(probe, b), finite_size=pb.finite_size,
+                       fit_window=abs(probe.drift), finite_size=pb.finite_size,
                        concentration=pb.concentration,
                        softness=pb.softness if engine == "lammps" else None, notes=notes,
                        window_s=pb.window_s, window_collisions=pb.window_collisions)
