@@ -121,6 +121,8 @@ def cmd_run(a: argparse.Namespace) -> int:
 
     scene = _load_scene(a.scene)
     out = Path(a.out) if a.out else _default_out(a.scene)
+    if a.box_series is not None:
+        return _run_box_series(scene, a, out)
     res = run_scene(scene, a.engine, out, force=a.force, progress=not a.json and not a.quiet,
                     dump=a.dump)
     if not res["homogeneity"]["homogeneous"] and not a.allow_inhomogeneous:
@@ -135,6 +137,17 @@ def cmd_run(a: argparse.Namespace) -> int:
 
     _emit(res, a.json, f"results in {out}" + ("  (cached)" if res.get("cached") else "")
           + "\n" + _table(result_rows(res)))
+    return 0
+
+
+def _run_box_series(scene: Scene, a: argparse.Namespace, out: Path) -> int:
+    from granlmp.workflow.box_series import run_box_series, series_table
+
+    if not 2 <= a.box_series <= 12:
+        raise CliError(f"--box-series: K must be in [2, 12], got {a.box_series}")
+    series = run_box_series(scene, a.box_series, out / "box_series", a.engine,
+                            progress=not a.json and not a.quiet)
+    _emit(series.to_dict(), a.json, series_table(series))
     return 0
 
 
@@ -234,6 +247,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--dump", action="store_true",
                    help="also write replica 0 as a LAMMPS dump (xu yu zu vx vy vz) for MDAnalysis")
+    r.add_argument("--box-series", type=int, metavar="K", default=None,
+                   help="run K box sizes (the Scene's N the largest) and fit the box law")
     r.add_argument("--json", action="store_true")
     r.set_defaults(func=cmd_run)
 

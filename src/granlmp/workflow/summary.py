@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 from typing import Any
 
 import numpy as np
@@ -16,7 +17,7 @@ from granlmp.trajectory import Trajectory
 
 # Bumped whenever the analysis of unchanged trajectories would give other numbers, so
 # cached results are re-analysed (from the kept trajectories, without a rerun).
-ANALYSIS_VERSION = 10  # 10: impurity term in the clustering test; 9: observables honoured
+ANALYSIS_VERSION = 11  # 11: box-corrected D*; 10: impurity term in the clustering test
 
 # Keys scripts may rely on (issue: shared analysis).
 RESULT_KEYS = (
@@ -41,6 +42,23 @@ def scene_theory(scene: Scene) -> dict[str, float]:
                         scene.mass_ratio, scene.size_ratio))
 
 
+def _box_corrected(scene: Scene, D: float | None, D_err: float | None,
+                   fit_range: list[float] | None) -> dict[str, float | None]:
+    """D_einstein with the periodic box's term removed (elastic 3D; None otherwise)."""
+    from granlmp.theory.finite_size import box_corrected
+
+    bc = None
+    if D is not None and fit_range is not None:
+        try:
+            err = D_err if D_err is not None and math.isfinite(D_err) else 0.0
+            bc = box_corrected(scene, D, err, (fit_range[0], fit_range[1]))
+        except ValueError:  # a window too short for the mode sum: not assessed
+            bc = None
+    if bc is None or not all(math.isfinite(x) for x in bc):
+        return {"D_einstein_box_corrected": None, "D_einstein_box_corrected_err": None}
+    return {"D_einstein_box_corrected": float(bc[0]), "D_einstein_box_corrected_err": float(bc[1])}
+
+
 def summarize(trajectories: list[Trajectory], engine: str,
               analysis: DiffusionAnalysis | None = None) -> dict[str, Any]:
     """Analyse ``trajectories`` (replicas of one Scene) and set them beside the theory."""
@@ -61,6 +79,7 @@ def summarize(trajectories: list[Trajectory], engine: str,
     if th.get("zeta_a2") is not None:
         out["zeta_theory_a2"] = th["zeta_a2"]
     out["omega1_theory"] = th["omega1"]
+    out.update(_box_corrected(scene, out["D_einstein"], out["D_einstein_err"], r.fit_range))
     for name in ("D_einstein", "D_green_kubo"):  # None when its observable is left out
         out[f"{name}_over_theory"] = out[name] / th["D"] if out[name] is not None else None
     cpp = [float(t.collisions_per_particle[-1]) for t in trajectories]

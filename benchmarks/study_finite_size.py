@@ -1,0 +1,235 @@
+"""How the box shapes D*: measured box series beside the mode-coupling box term.
+
+Three states, event-driven engine, self-diffusion with every particle tagged, one common
+fit window s in [2, 20] (units of the collision number s) for every box:
+
+* elastic hard spheres at n sigma^3 = 0.5, N = 300 ... 100000 (the Yeh-Hummer regime);
+* the rescaled cooling state at packing fraction 0.1, alpha = 0.9 and 0.8, at box sides
+  0.3 ... 0.95 L_shear (granlmp.theory.instability_lengths).
+
+For every box the script prints D* (replica error bars), the predicted box term
+(granlmp.theory.finite_size.box_term over the same window, with its uncertainty from
+the transport coefficients), the measured and predicted differences to the smallest
+box, the fitted amplitude of the box law, and the transverse-mode energy ratio beside
+its prediction k^2/(k^2 - k_perp^2) at the box's smallest wavevector. One figure per
+state goes to --figures (default docs/).
+
+    python benchmarks/study_finite_size.py [--states elastic a0.9 a0.8] [--quick] [--json]
+
+``--quick`` runs small series (seconds; for tests). Trajectories are cached in --out,
+so a second call only re-analyses.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from granlmp.scene import Scene
+from granlmp.theory import theory_table
+from granlmp.theory.finite_size import (
+    box_difference,
+    box_term,
+    hydro,
+    yeh_hummer_shift,
+)
+from granlmp.workflow.box_series import _box_point, fit_box_law, measure_box
+
+WINDOW = (2.0, 20.0)
+S_MAX = 60.0
+DS = 0.2
+#: elastic: (N, replicas), about 4e4 tagged particle-replicas per box
+ELASTIC = [(300, 128), (1000, 40), (3000, 16), (10000, 4), (30000, 4), (100000, 4)]
+RATIOS = (0.3, 0.45, 0.6, 0.75, 0.85, 0.95)
+QUICK_ELASTIC = [(300, 8), (1000, 4)]
+QUICK_RATIOS = (0.45, 0.75)
+
+
+@dataclass(frozen=True)
+class Row:
+    """One box: the measurement and the predictions beside it."""
+
+    state: str
+    n_particles: int
+    n_replicas: int
+    box_length: float
+    L_over_L_shear: float | None
+    D: float
+    D_err: float
+    box_term: float
+    box_term_err: float
+    diff_measured: float
+    diff_measured_err: float
+    diff_predicted: float
+    yh_static: float | None
+    transverse_ratio: float | None
+    transverse_predicted: float | None
+    cpu_s: float
+
+
+def elastic_scene(n: int, reps: int, s_max: float = S_MAX) -> Scene:
+    return Scene.from_dict({"dim": 3, "n_particles": n, "reduced_density": 0.5, "alpha": 1.0,
+                            "s_equilibrate": 2.0, "s_max": s_max, "sample_interval": DS,
+                            "n_replicas": reps, "observables": ["msd", "homogeneity"],
+                            "tracers": {"count": min(n, 20000)}}, warn=False)
+
+
+def cooling_scene(alpha: float, x: float, quick: bool = False) -> Scene:
+    """The rescaled HCS at packing 0.1 in a box of x L_shear; equilibrated for three
+    growth times 1/(2 nu (k_min^2 - k_perp^2)) of the slowest transverse mode's energy."""
+    h = hydro(3, 0.1, alpha, theory_table(3, 0.1, alpha)["D"])
+    n = round(h.n * (x * h.L_shear) ** 3)
+    reps = min(400, max(4, round((4e3 if quick else 4e4) / n)))
+    g = h.nu * ((2 * math.pi / (x * h.L_shear)) ** 2 - h.k_perp**2) * h.s_unit
+    seq = round(max(5.0, 3.0 / (2 * g)), 1)
+    return Scene.from_dict({"dim": 3, "n_particles": n, "packing_fraction": 0.1,
+                            "alpha": alpha, "s_equilibrate": seq, "s_max": S_MAX,
+                            "sample_interval": DS, "n_replicas": reps,
+                            "observables": ["msd", "homogeneity"]}, warn=False)
+
+
+def run_state(state: str, out: Path, quick: bool) -> tuple[list[Row], dict]:
+    if state == "elastic":
+        scenes = [elastic_scene(n, r) for n, r in (QUICK_ELASTIC if quick else ELASTIC)]
+        dirs = [out / "elastic" / f"N{sc.n_particles}" for sc in scenes]
+    else:
+        alpha = float(state[1:])
+        ratios = QUICK_RATIOS if quick else RATIOS
+        scenes = [cooling_scene(alpha, x, quick) for x in ratios]
+        dirs = [out / f"alpha{alpha}" / f"x{x}" for x in ratios]
+    if quick:
+        dirs = [d.parent / (d.name + "_quick") for d in dirs]
+    meas = [measure_box(sc, d, WINDOW) for sc, d in zip(scenes, dirs, strict=True)]
+    D_ref = float(np.average([m.D for m in meas], weights=[1 / m.D_err**2 for m in meas]))
+    pts = [_box_point(m, D_ref, DS) for m in meas]
+    sc0 = scenes[0]
+    h = hydro(3, sc0.packing_fraction, sc0.alpha, D_ref)
+    L0 = pts[0].box_length
+    rows = []
+    for sc, p in zip(scenes, pts, strict=True):
+        kmin2 = (2 * math.pi / p.box_length) ** 2
+        a_pred = kmin2 / (kmin2 - h.k_perp**2)
+        rows.append(Row(
+            state=state, n_particles=p.n_particles, n_replicas=sc.n_replicas,
+            box_length=p.box_length, L_over_L_shear=p.L_over_L_shear, D=p.D, D_err=p.D_err,
+            box_term=p.box_term, box_term_err=p.box_term_err,
+            diff_measured=p.D - pts[0].D, diff_measured_err=math.hypot(p.D_err, pts[0].D_err),
+            diff_predicted=box_difference(h, p.box_length, L0, WINDOW, DS),
+            yh_static=yeh_hummer_shift(h, p.box_length) if sc.alpha == 1.0 else None,
+            transverse_ratio=p.transverse_ratio_mean, transverse_predicted=a_pred,
+            cpu_s=p.cpu_s))
+    series = fit_box_law(pts, has_limit=sc0.alpha == 1.0)
+    # one free constant, amplitude fixed at the theory's 1
+    w = np.array([1 / p.D_err**2 for p in pts])
+    off = np.array([p.D - p.box_term for p in pts])
+    c0 = float(np.sum(w * off) / np.sum(w))
+    chi2_fixed = float(np.sum(w * (off - c0) ** 2) / (len(pts) - 1))
+    summary = {"state": state, "D_ref": D_ref, "L_shear": h.L_shear,
+               "amplitude": series.amplitude, "amplitude_err": series.amplitude_err,
+               "chi2_per_dof_free": series.chi2_per_dof, "D_inf_fit": series.D_inf,
+               "D_inf_fit_err": series.D_inf_err, "offset_theory": c0,
+               "offset_theory_err": float(1 / math.sqrt(np.sum(w))),
+               "chi2_per_dof_theory": chi2_fixed}
+    return rows, summary
+
+
+def table(rows: list[Row], summary: dict) -> str:
+    out = [f"### {summary['state']}", "",
+           "| N | R | L/sigma | L/L_shear | D* measured | D* - D*(smallest) | predicted |"
+           " box term | transverse ratio (pred.) |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        x = "-" if r.L_over_L_shear is None else f"{r.L_over_L_shear:.2f}"
+        tr = "-" if r.transverse_ratio is None else \
+            f"{r.transverse_ratio:.2f} ({r.transverse_predicted:.2f})"
+        out.append(f"| {r.n_particles} | {r.n_replicas} | {r.box_length:.2f} | {x} | "
+                   f"{r.D:.5f} ± {r.D_err:.5f} | {r.diff_measured:+.5f} ± "
+                   f"{r.diff_measured_err:.5f} | {r.diff_predicted:+.5f} | "
+                   f"{r.box_term:+.5f} ± {r.box_term_err:.5f} | {tr} |")
+    s = summary
+    out += ["", f"amplitude of the box law (free fit) c = {s['amplitude']:.3f} ± "
+            f"{s['amplitude_err']:.3f}, chi2/dof = {s['chi2_per_dof_free']:.2f}; with c = 1: "
+            f"D* - box term = {s['offset_theory']:.5f} ± {s['offset_theory_err']:.5f}, "
+            f"chi2/dof = {s['chi2_per_dof_theory']:.2f}"]
+    if s["D_inf_fit"] is not None:
+        out.append(f"D* without the box (free fit) = {s['D_inf_fit']:.5f} ± "
+                   f"{s['D_inf_fit_err']:.5f}")
+    return "\n".join(out)
+
+
+def figure(rows: list[Row], summary: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    st = summary["state"]
+    elastic = st == "elastic"
+    sc = elastic_scene(300, 4) if elastic else cooling_scene(float(st[1:]), 0.5)
+    h = hydro(3, sc.packing_fraction, sc.alpha, summary["D_ref"])
+    Ls = np.array([r.box_length for r in rows])
+    grid = np.geomspace(Ls.min() * 0.9, Ls.max() * 1.3, 60) if elastic else \
+        np.linspace(Ls.min() * 0.9, 0.985 * h.L_shear, 80)
+    pred = np.array([box_term(h, L, WINDOW, DS) for L in grid]) + summary["offset_theory"]
+    x_of = (lambda L: 1.0 / L) if elastic else (lambda L: L / h.L_shear)
+    fig, ax = plt.subplots(figsize=(5.8, 4.2))
+    ax.errorbar([x_of(r.box_length) for r in rows], [r.D for r in rows],
+                yerr=[r.D_err for r in rows], fmt="o", capsize=3, label="measured (edmd)")
+    ax.plot(x_of(grid), pred, "-", label="mode-coupling box term, window [2, 20]")
+    if elastic:
+        # the static 1/L law, through the windowed prediction at the smallest box
+        L0 = Ls.min()
+        anchor = box_term(h, L0, WINDOW, DS) + summary["offset_theory"] + yeh_hummer_shift(h, L0)
+        ax.plot(x_of(grid), anchor - np.array([yeh_hummer_shift(h, L) for L in grid]), "--",
+                label="Yeh-Hummer 1/L (eta + rho D), through the smallest box")
+        ax.set_xlabel("1 / L  (sigma^-1)")
+        ax.set_title("elastic hard spheres, n sigma^3 = 0.5")
+    else:
+        ax.axvline(1.0, color="k", ls=":")
+        ax.set_xlabel("L / L_shear")
+        ax.set_title(f"rescaled HCS, packing 0.1, alpha = {sc.alpha:g}")
+    ax.set_ylabel("D*")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--states", nargs="+", default=["elastic", "a0.9", "a0.8"])
+    ap.add_argument("--out", default="runs/study_finite_size")
+    ap.add_argument("--figures", default="docs")
+    ap.add_argument("--no-figures", action="store_true")
+    ap.add_argument("--quick", action="store_true", help="small series (seconds)")
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    t0 = time.process_time()
+    result = {}
+    texts = []
+    for st in a.states:
+        if st != "elastic" and not st.startswith("a"):
+            ap.error(f"--states: unknown state {st!r} (elastic, a<alpha>)")
+        rows, summary = run_state(st, Path(a.out), a.quick)
+        result[st] = {"rows": [asdict(r) for r in rows], "summary": summary}
+        texts.append(table(rows, summary))
+        if not a.no_figures:
+            name = "elastic" if st == "elastic" else f"alpha{st[1:]}"
+            figure(rows, summary, Path(a.figures) / f"finite-size-{name}.png")
+    result["cpu_s_analysis"] = time.process_time() - t0
+    if a.json:
+        print(json.dumps(result, indent=1))
+    else:
+        print("\n\n".join(texts))
+
+
+if __name__ == "__main__":
+    main()
+
