@@ -5,7 +5,9 @@ fit window s in [2, 20] (units of the collision number s) for every box:
 
 * elastic hard spheres at n sigma^3 = 0.5, N = 300 ... 100000 (the Yeh-Hummer regime);
 * the rescaled cooling state at packing fraction 0.1, alpha = 0.9 and 0.8, at box sides
-  0.3 ... 0.95 L_shear (granlmp.theory.instability_lengths).
+  0.3 ... 0.95 L_shear (granlmp.theory.instability_lengths);
+* (``e0.1``) elastic spheres at packing 0.1 in the boxes of the alpha = 0.8 series: the
+  same k_min times mean free path, without the cooling enhancement.
 
 For every box the script prints D* (replica error bars), the predicted box term
 (granlmp.theory.finite_size.box_term over the same window, with its uncertainty from
@@ -14,7 +16,7 @@ box, the fitted amplitude of the box law, and the transverse-mode energy ratio b
 its prediction k^2/(k^2 - k_perp^2) at the box's smallest wavevector. One figure per
 state goes to --figures (default docs/).
 
-    python benchmarks/study_finite_size.py [--states elastic a0.9 a0.8] [--quick] [--json]
+    python benchmarks/study_finite_size.py [--states elastic a0.9 a0.8 e0.1] [--quick] [--json]
 
 ``--quick`` runs small series (seconds; for tests). Trajectories are cached in --out,
 so a second call only re-analyses.
@@ -44,10 +46,12 @@ from granlmp.workflow.box_series import _box_point, fit_box_law, measure_box
 WINDOW = (2.0, 20.0)
 S_MAX = 60.0
 DS = 0.2
-#: elastic: (N, replicas), about 4e4 tagged particle-replicas per box
-ELASTIC = [(300, 128), (1000, 40), (3000, 16), (10000, 4), (30000, 4), (100000, 4)]
+#: elastic: (N, replicas, s_max), about 4e4 tagged particle-replicas per box (at most
+#: 20000 tagged per replica); the largest box runs half as long (CPU)
+ELASTIC = [(300, 128, S_MAX), (1000, 40, S_MAX), (3000, 16, S_MAX), (10000, 4, S_MAX),
+           (30000, 4, S_MAX), (100000, 4, 30.0)]
 RATIOS = (0.3, 0.45, 0.6, 0.75, 0.85, 0.95)
-QUICK_ELASTIC = [(300, 8), (1000, 4)]
+QUICK_ELASTIC = [(300, 8, S_MAX), (1000, 4, S_MAX)]
 QUICK_RATIOS = (0.45, 0.75)
 
 
@@ -94,13 +98,23 @@ def cooling_scene(alpha: float, x: float, quick: bool = False) -> Scene:
                             "observables": ["msd", "homogeneity"]}, warn=False)
 
 
+def dilute_elastic_scene(x: float, quick: bool = False) -> Scene:
+    """Elastic spheres at packing 0.1 in the boxes of the alpha = 0.8 series (x L_shear of
+    alpha = 0.8): the same k_min lambda without the cooling enhancement."""
+    sc = cooling_scene(0.8, x, quick)
+    return sc.replace(alpha=1.0, s_equilibrate=5.0)
+
+
 def run_state(state: str, out: Path, quick: bool) -> tuple[list[Row], dict]:
+    ratios = QUICK_RATIOS if quick else RATIOS
     if state == "elastic":
-        scenes = [elastic_scene(n, r) for n, r in (QUICK_ELASTIC if quick else ELASTIC)]
+        scenes = [elastic_scene(n, r, t) for n, r, t in (QUICK_ELASTIC if quick else ELASTIC)]
         dirs = [out / "elastic" / f"N{sc.n_particles}" for sc in scenes]
+    elif state == "e0.1":
+        scenes = [dilute_elastic_scene(x, quick) for x in ratios]
+        dirs = [out / "elastic0.1" / f"x{x}" for x in ratios]
     else:
         alpha = float(state[1:])
-        ratios = QUICK_RATIOS if quick else RATIOS
         scenes = [cooling_scene(alpha, x, quick) for x in ratios]
         dirs = [out / f"alpha{alpha}" / f"x{x}" for x in ratios]
     if quick:
@@ -170,8 +184,9 @@ def figure(rows: list[Row], summary: dict, path: Path) -> None:
     import matplotlib.pyplot as plt
 
     st = summary["state"]
-    elastic = st == "elastic"
-    sc = elastic_scene(300, 4) if elastic else cooling_scene(float(st[1:]), 0.5)
+    elastic = st in ("elastic", "e0.1")
+    sc = {"elastic": elastic_scene(300, 4), "e0.1": dilute_elastic_scene(0.5)}.get(
+        st) or cooling_scene(float(st[1:]), 0.5)
     h = hydro(3, sc.packing_fraction, sc.alpha, summary["D_ref"])
     Ls = np.array([r.box_length for r in rows])
     grid = np.geomspace(Ls.min() * 0.9, Ls.max() * 1.3, 60) if elastic else \
@@ -189,7 +204,8 @@ def figure(rows: list[Row], summary: dict, path: Path) -> None:
         ax.plot(x_of(grid), anchor - np.array([yeh_hummer_shift(h, L) for L in grid]), "--",
                 label="Yeh-Hummer 1/L (eta + rho D), through the smallest box")
         ax.set_xlabel("1 / L  (sigma^-1)")
-        ax.set_title("elastic hard spheres, n sigma^3 = 0.5")
+        ax.set_title("elastic hard spheres, " + ("n sigma^3 = 0.5" if st == "elastic"
+                                                 else "packing fraction 0.1"))
     else:
         ax.axvline(1.0, color="k", ls=":")
         ax.set_xlabel("L / L_shear")
@@ -204,7 +220,7 @@ def figure(rows: list[Row], summary: dict, path: Path) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--states", nargs="+", default=["elastic", "a0.9", "a0.8"])
+    ap.add_argument("--states", nargs="+", default=["elastic", "a0.9", "a0.8", "e0.1"])
     ap.add_argument("--out", default="runs/study_finite_size")
     ap.add_argument("--figures", default="docs")
     ap.add_argument("--no-figures", action="store_true")
@@ -215,13 +231,13 @@ def main() -> None:
     result = {}
     texts = []
     for st in a.states:
-        if st != "elastic" and not st.startswith("a"):
-            ap.error(f"--states: unknown state {st!r} (elastic, a<alpha>)")
+        if st not in ("elastic", "e0.1") and not st.startswith("a"):
+            ap.error(f"--states: unknown state {st!r} (elastic, e0.1, a<alpha>)")
         rows, summary = run_state(st, Path(a.out), a.quick)
         result[st] = {"rows": [asdict(r) for r in rows], "summary": summary}
         texts.append(table(rows, summary))
         if not a.no_figures:
-            name = "elastic" if st == "elastic" else f"alpha{st[1:]}"
+            name = {"elastic": "elastic", "e0.1": "elastic-dilute"}.get(st, f"alpha{st[1:]}")
             figure(rows, summary, Path(a.figures) / f"finite-size-{name}.png")
     result["cpu_s_analysis"] = time.process_time() - t0
     if a.json:

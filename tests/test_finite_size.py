@@ -213,3 +213,19 @@ def test_measured_two_box_difference_elastic(tmp_path) -> None:
     sigma = math.sqrt(m[0].D_err**2 + m[1].D_err**2 + pred_err**2)
     assert pred < 0
     assert abs(meas - pred) < 3 * sigma, (meas, pred, sigma)
+
+
+def test_fit_box_law_recovers_amplitude() -> None:
+    from granlmp.workflow.box_series import BoxPoint, fit_box_law
+
+    rng = np.random.default_rng(3)
+    b = np.array([-0.009, -0.006, -0.004, -0.002, -0.001])
+    err = np.full(5, 2e-4)
+    D = 0.093 + 1.3 * b + rng.normal(0, 2e-4, 5)
+    pts = [BoxPoint(n_particles=100 * (i + 1), box_length=10.0 + i, L_over_L_shear=None,
+                    D=float(D[i]), D_err=float(err[i]), fit_range=(2.0, 20.0),
+                    box_term=float(b[i]), box_term_err=0.0) for i in range(5)]
+    s = fit_box_law(pts, has_limit=True)
+    assert abs(s.amplitude - 1.3) < 4 * s.amplitude_err
+    assert abs(s.D_inf - 0.093) < 4 * s.D_inf_err
+    assert fit_box_law(pts, has_limit=False).D_inf is None

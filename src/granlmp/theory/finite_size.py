@@ -174,11 +174,11 @@ def ewald_inverse_square(dim: int) -> float:
     if dim == 3:
         real = np.sum(counts * special.erfc(math.sqrt(math.pi) * r) / r)
         recip = np.sum(counts * np.exp(-math.pi * shells) / (math.pi * shells))
-        return math.pi * (real + recip - 3.0)
+        return float(math.pi * (real + recip - 3.0))
     if dim == 2:
         real = np.sum(counts * special.exp1(math.pi * shells))
         recip = np.sum(counts * np.exp(-math.pi * shells) / shells)
-        return math.pi * real + recip - math.pi
+        return float(math.pi * real + recip - math.pi)
     raise ValueError(f"dim must be 2 or 3, got {dim!r}")
 
 
@@ -203,7 +203,7 @@ def direct_inverse_square(dim: int, delta: float, M: int | None = None) -> float
 
 def yeh_hummer_xi() -> float:
     """xi = -S_3/pi from the Ewald sum (2.837297 for the simple cubic lattice)."""
-    return -ewald_inverse_square(3) / math.pi
+    return float(-ewald_inverse_square(3) / math.pi)
 
 
 def yeh_hummer_shift(h: Hydro, L: float, with_tracer: bool = True) -> float:
@@ -277,7 +277,7 @@ def box_mode_sum(h: Hydro, L: float, window: tuple[float, float] | None = None,
         reg = -XI_CUBIC_EWALD() / (4.0 * math.pi * L)
     else:
         reg = (ewald_inverse_square(2) + 2.0 * math.pi * math.log(L)) / (4.0 * math.pi**2)
-    return w * (reg / (h.nu + h.D) + lat + tail)
+    return float(w * (reg / (h.nu + h.D) + lat + tail))
 
 
 @functools.lru_cache(maxsize=1)
@@ -329,7 +329,7 @@ def box_term(h: Hydro, L: float, window: tuple[float, float] | None = None,
     win = None if window is None else (window[0] * h.s_unit, window[1] * h.s_unit)
     dt = ds * h.s_unit
     val = box_mode_sum(h, L, win, dt) - _continuum_reference(h, win, dt)
-    return h.to_star(val / h.n)
+    return float(h.to_star(val / h.n))
 
 
 def box_difference(h: Hydro, L: float, L_ref: float,
@@ -338,7 +338,7 @@ def box_difference(h: Hydro, L: float, L_ref: float,
     win = None if window is None else (window[0] * h.s_unit, window[1] * h.s_unit)
     dt = ds * h.s_unit
     diff = box_mode_sum(h, L, win, dt) - box_mode_sum(h, L_ref, win, dt)
-    return h.to_star(diff / h.n)
+    return float(h.to_star(diff / h.n))
 
 
 def box_term_uncertainty(dim: int, packing_fraction: float, alpha: float, D_star: float,
@@ -372,9 +372,9 @@ def box_term_uncertainty(dim: int, packing_fraction: float, alpha: float, D_star
         try:
             hi, lo = term(**{kw: 1.0 + rel}), term(**{kw: 1.0 - rel})
         except ValueError:  # a moved coefficient crosses L_shear
-            return base, math.inf
+            return float(base), math.inf
         var += (0.5 * (hi - lo)) ** 2
-    return base, math.sqrt(var)
+    return float(base), math.sqrt(var)
 
 
 # ------------------------------------------------------------- scene level
@@ -411,9 +411,10 @@ def finite_size_term(scene: Any, D_star: float | None = None,
     >>> from granlmp.scene import Scene
     >>> sc = Scene.from_dict({"dim": 3, "n_particles": 1000, "reduced_density": 0.5,
     ...                       "alpha": 1.0}, warn=False)
-    >>> rel, err = finite_size_term(sc, D_star=0.0873)
-    >>> round(rel, 3), round(err, 3)
-    (-0.033, 0.002)
+    >>> rel, err = finite_size_term(sc, D_star=0.0873, D_star_err=0.0003,
+    ...                             fit_range=(2.0, 20.0))
+    >>> round(rel, 4), round(err, 4)
+    (-0.0312, 0.0006)
     """
     if scene.dim != 3:
         return None
@@ -429,7 +430,7 @@ def finite_size_term(scene: Any, D_star: float | None = None,
         return None
     val, err = box_term_uncertainty(3, scene.packing_fraction, scene.alpha, D, L, win,
                                     scene.sample_interval, rel_D=rel_D)
-    return val / D, err / D
+    return float(val / D), float(err / D)
 
 
 def box_corrected(scene: Any, D_star: float, D_star_err: float,
