@@ -19,6 +19,7 @@ from granlmp.theory.finite_size import (
     ewald_inverse_square,
     finite_size_term,
     hydro,
+    shear_pole,
     window_weights,
     yeh_hummer_shift,
     yeh_hummer_xi,
@@ -115,6 +116,10 @@ def test_sign_and_growth_near_L_shear() -> None:
     # one pole: A(k_min) = 1/(1 - x^2) at the six smallest wavevectors
     r1, r2 = [(1 - x * x) * t for x, t in zip(xs[-2:], terms[-2:], strict=True)]
     assert r2 == pytest.approx(r1, rel=0.05)
+    # and its residue is the closed form of the six smallest wavevectors (long window)
+    for x in (0.995, 0.999):
+        t = box_term(h, x * h.L_shear)
+        assert t == pytest.approx(shear_pole(h, x * h.L_shear), rel=0.2 * (1 - x * x) / 0.01)
     # small boxes: the elastic-like deficit, negative
     assert box_term(h, 0.3 * h.L_shear, (2.0, 20.0)) < 0
     with pytest.raises(ValueError, match="L_shear"):

@@ -65,6 +65,7 @@ __all__ = [
     "box_term",
     "box_difference",
     "box_term_uncertainty",
+    "shear_pole",
     "TRANSPORT_UNCERTAINTY",
     "default_window",
     "finite_size_term",
@@ -339,6 +340,20 @@ def box_difference(h: Hydro, L: float, L_ref: float,
     dt = ds * h.s_unit
     diff = box_mode_sum(h, L, win, dt) - box_mode_sum(h, L_ref, win, dt)
     return float(h.to_star(diff / h.n))
+
+
+def shear_pole(h: Hydro, L: float) -> float:
+    """The leading divergence of the cooling-state box term as L -> L_shear (D* units):
+    the 2d smallest wavevectors with A = 1/(1 - x^2) and Gamma -> D k_perp^2,
+
+        Delta D*/D* = (T/m) / (pi^2 n D^2 L_shear (1 - x^2)) (d = 3),  x = L/L_shear,
+
+    (T = m = 1) for a long window.
+    """
+    x = L / h.L_shear
+    if h.dim != 3 or not 0 < x < 1:
+        raise ValueError(f"shear_pole: needs d = 3 and 0 < L/L_shear < 1, got {x!r}")
+    return h.to_star(1.0 / (math.pi**2 * h.n * h.D * h.L_shear * (1.0 - x * x)))
 
 
 def box_term_uncertainty(dim: int, packing_fraction: float, alpha: float, D_star: float,
