@@ -38,6 +38,7 @@ from granlmp.theory import theory_table
 from granlmp.theory.finite_size import (
     box_difference,
     box_term,
+    box_term_uncertainty,
     hydro,
     yeh_hummer_shift,
 )
@@ -197,6 +198,11 @@ def figure(rows: list[Row], summary: dict, path: Path) -> None:
     ax.errorbar([x_of(r.box_length) for r in rows], [r.D for r in rows],
                 yerr=[r.D_err for r in rows], fmt="o", capsize=3, label="measured (edmd)")
     ax.plot(x_of(grid), pred, "-", label="mode-coupling box term, window [2, 20]")
+    band = np.array([box_term_uncertainty(3, sc.packing_fraction, sc.alpha, summary["D_ref"],
+                                          L, WINDOW, DS, rel_D=0.01)[1] for L in grid])
+    ok = np.isfinite(band)
+    ax.fill_between(x_of(grid[ok]), (pred - band)[ok], (pred + band)[ok], alpha=0.25,
+                    label="uncertainty from eta, zeta, D")
     if elastic:
         # the static 1/L law, through the windowed prediction at the smallest box
         L0 = Ls.min()

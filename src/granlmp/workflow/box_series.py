@@ -111,14 +111,31 @@ def measure_box(scene: Scene, out_dir: str | Path, fit_range: tuple[float, float
     """Run (or reuse) every replica of ``scene`` and fit D* over ``fit_range``.
 
     Replica trajectories are cached in ``out_dir`` exactly as :func:`run_scene` caches
-    them (same file names, same validity checks), so an interrupted series resumes.
+    them (same file names, same validity checks), so an interrupted series resumes; the
+    analysed numbers are kept in ``box_<engine>.json`` for the same Scene, window and
+    code version.
     """
+    import json
+
+    from granlmp import __version__
     from granlmp.analysis import DiffusionAnalysis
     from granlmp.engines import run_engine
+    from granlmp.io import atomic_write_text
     from granlmp.workflow.run import _load_replica, trajectory_path
+    from granlmp.workflow.summary import ANALYSIS_VERSION
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    stamp = {"scene_key": scene.key(), "fit_range": [float(fit_range[0]), float(fit_range[1])],
+             "code_version": __version__, "analysis_version": ANALYSIS_VERSION}
+    cache = out / f"box_{engine}.json"
+    try:
+        old = json.loads(cache.read_text())
+        if all(old.get(k) == v for k, v in stamp.items()):
+            return BoxMeasurement(scene, old["D"], old["D_err"], tuple(old["fit_range"]),
+                                  old["n_blocks"], old["transverse_ratio_mean"], old["cpu_s"])
+    except (OSError, ValueError, KeyError, TypeError):
+        pass  # absent or unusable: recompute
     scene.save(out / "scene.toml")
     trajs = []
     for k in range(scene.n_replicas):
@@ -132,9 +149,14 @@ def measure_box(scene: Scene, out_dir: str | Path, fit_range: tuple[float, float
     tr_mean = None
     if "transverse_ratio" in trajs[0].monitors:
         tr_mean = float(np.mean([np.mean(t.monitors["transverse_ratio"]) for t in trajs]))
-    return BoxMeasurement(scene, float(r.D_einstein), float(r.D_einstein_err),
-                          (float(fit_range[0]), float(fit_range[1])), int(r.n_blocks),
-                          tr_mean, float(sum(t.meta.get("cpu_s", 0.0) for t in trajs)))
+    m = BoxMeasurement(scene, float(r.D_einstein), float(r.D_einstein_err),
+                       (float(fit_range[0]), float(fit_range[1])), int(r.n_blocks),
+                       tr_mean, float(sum(t.meta.get("cpu_s", 0.0) for t in trajs)))
+    atomic_write_text(cache, json.dumps({**stamp, "D": m.D, "D_err": m.D_err,
+                                         "n_blocks": m.n_blocks,
+                                         "transverse_ratio_mean": m.transverse_ratio_mean,
+                                         "cpu_s": m.cpu_s}))
+    return m
 
 
 def fit_box_law(points: list[BoxPoint], has_limit: bool) -> BoxSeries:
