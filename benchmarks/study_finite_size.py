@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from granlmp.scene import Scene
-from granlmp.theory import theory_table
+from granlmp.theory import chi, number_density, theory_table
 from granlmp.theory.finite_size import (
     box_difference,
     box_term,
@@ -45,6 +45,8 @@ from granlmp.theory.finite_size import (
 from granlmp.workflow.box_series import _box_point, fit_box_law, measure_box
 
 WINDOW = (2.0, 20.0)
+#: boxes with k_min lambda below this count as hydrodynamic in the restricted fit
+K_LAMBDA_MAX = 0.5
 S_MAX = 60.0
 DS = 0.2
 #: elastic: (N, replicas, s_max), about 4e4 tagged particle-replicas per box (at most
@@ -73,9 +75,16 @@ class Row:
     diff_measured_err: float
     diff_predicted: float
     yh_static: float | None
+    k_lambda: float
     transverse_ratio: float | None
     transverse_predicted: float | None
     cpu_s: float
+
+
+def mean_free_path(packing_fraction: float) -> float:
+    """Enskog mean free path lambda = 1/(sqrt2 pi n sigma^2 chi), d = 3."""
+    return 1.0 / (math.sqrt(2.0) * math.pi * number_density(3, packing_fraction)
+                  * chi(3, packing_fraction))
 
 
 def elastic_scene(n: int, reps: int, s_max: float = S_MAX) -> Scene:
@@ -137,9 +146,13 @@ def run_state(state: str, out: Path, quick: bool) -> tuple[list[Row], dict]:
             diff_measured=p.D - pts[0].D, diff_measured_err=math.hypot(p.D_err, pts[0].D_err),
             diff_predicted=box_difference(h, p.box_length, L0, WINDOW, DS),
             yh_static=yeh_hummer_shift(h, p.box_length) if sc.alpha == 1.0 else None,
+            k_lambda=2 * math.pi / p.box_length * mean_free_path(sc.packing_fraction),
             transverse_ratio=p.transverse_ratio_mean, transverse_predicted=a_pred,
             cpu_s=p.cpu_s))
     series = fit_box_law(pts, has_limit=sc0.alpha == 1.0)
+    hydro_pts = [p for p, r in zip(pts, rows, strict=True) if r.k_lambda < K_LAMBDA_MAX]
+    restricted = fit_box_law(hydro_pts, has_limit=sc0.alpha == 1.0) \
+        if len(hydro_pts) >= 3 else None
     # one free constant, amplitude fixed at the theory's 1
     w = np.array([1 / p.D_err**2 for p in pts])
     off = np.array([p.D - p.box_term for p in pts])
@@ -150,20 +163,30 @@ def run_state(state: str, out: Path, quick: bool) -> tuple[list[Row], dict]:
                "chi2_per_dof_free": series.chi2_per_dof, "D_inf_fit": series.D_inf,
                "D_inf_fit_err": series.D_inf_err, "offset_theory": c0,
                "offset_theory_err": float(1 / math.sqrt(np.sum(w))),
-               "chi2_per_dof_theory": chi2_fixed}
+               "chi2_per_dof_theory": chi2_fixed,
+               "restricted": None if restricted is None else {
+                   "n_boxes": len(hydro_pts), "amplitude": restricted.amplitude,
+                   "amplitude_err": restricted.amplitude_err,
+                   "chi2_per_dof": restricted.chi2_per_dof, "D_inf": restricted.D_inf,
+                   "D_inf_err": restricted.D_inf_err}}
     return rows, summary
 
 
 def table(rows: list[Row], summary: dict) -> str:
+    last = "D* + Yeh-Hummer (static)" if rows[0].yh_static is not None else \
+        "transverse ratio (pred.)"
     out = [f"### {summary['state']}", "",
-           "| N | R | L/sigma | L/L_shear | D* measured | D* - D*(smallest) | predicted |"
-           " box term | transverse ratio (pred.) |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "| N | R | L/sigma | L/L_shear | k_min lambda | D* measured | D* - D*(smallest) |"
+           f" predicted | box term | {last} |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         x = "-" if r.L_over_L_shear is None else f"{r.L_over_L_shear:.2f}"
         tr = "-" if r.transverse_ratio is None else \
             f"{r.transverse_ratio:.2f} ({r.transverse_predicted:.2f})"
+        if r.yh_static is not None:  # elastic: the static Yeh-Hummer value instead
+            tr = f"{r.D + r.yh_static:.5f}"
         out.append(f"| {r.n_particles} | {r.n_replicas} | {r.box_length:.2f} | {x} | "
+                   f"{r.k_lambda:.2f} | "
                    f"{r.D:.5f} ± {r.D_err:.5f} | {r.diff_measured:+.5f} ± "
                    f"{r.diff_measured_err:.5f} | {r.diff_predicted:+.5f} | "
                    f"{r.box_term:+.5f} ± {r.box_term_err:.5f} | {tr} |")
@@ -172,6 +195,13 @@ def table(rows: list[Row], summary: dict) -> str:
             f"{s['amplitude_err']:.3f}, chi2/dof = {s['chi2_per_dof_free']:.2f}; with c = 1: "
             f"D* - box term = {s['offset_theory']:.5f} ± {s['offset_theory_err']:.5f}, "
             f"chi2/dof = {s['chi2_per_dof_theory']:.2f}"]
+    rs = s["restricted"]
+    if rs is not None:
+        out.append(f"boxes with k_min lambda < {K_LAMBDA_MAX} only ({rs['n_boxes']}): c = "
+                   f"{rs['amplitude']:.3f} ± {rs['amplitude_err']:.3f}, chi2/dof = "
+                   + ("-" if rs["chi2_per_dof"] is None else f"{rs['chi2_per_dof']:.2f}")
+                   + ("" if rs["D_inf"] is None else
+                      f", D* without the box = {rs['D_inf']:.5f} ± {rs['D_inf_err']:.5f}"))
     if s["D_inf_fit"] is not None:
         out.append(f"D* without the box (free fit) = {s['D_inf_fit']:.5f} ± "
                    f"{s['D_inf_fit_err']:.5f}")
@@ -197,7 +227,8 @@ def figure(rows: list[Row], summary: dict, path: Path) -> None:
     fig, ax = plt.subplots(figsize=(5.8, 4.2))
     ax.errorbar([x_of(r.box_length) for r in rows], [r.D for r in rows],
                 yerr=[r.D_err for r in rows], fmt="o", capsize=3, label="measured (edmd)")
-    ax.plot(x_of(grid), pred, "-", label="mode-coupling box term, window [2, 20]")
+    ax.plot(x_of(grid), pred, "-",
+            label="D* - box term (fitted constant) + box term(L), window [2, 20]")
     band = np.array([box_term_uncertainty(3, sc.packing_fraction, sc.alpha, summary["D_ref"],
                                           L, WINDOW, DS, rel_D=0.01)[1] for L in grid])
     ok = np.isfinite(band)
@@ -214,6 +245,8 @@ def figure(rows: list[Row], summary: dict, path: Path) -> None:
                                                  else "packing fraction 0.1"))
     else:
         ax.axvline(1.0, color="k", ls=":")
+        ax.axhline(theory_table(3, sc.packing_fraction, sc.alpha)["D"], color="C2", ls="-.",
+                   label="kinetic theory D* (first Sonine)")
         ax.set_xlabel("L / L_shear")
         ax.set_title(f"rescaled HCS, packing 0.1, alpha = {sc.alpha:g}")
     ax.set_ylabel("D*")

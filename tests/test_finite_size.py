@@ -234,3 +234,22 @@ def test_fit_box_law_recovers_amplitude() -> None:
     assert abs(s.amplitude - 1.3) < 4 * s.amplitude_err
     assert abs(s.D_inf - 0.093) < 4 * s.D_inf_err
     assert fit_box_law(pts, has_limit=False).D_inf is None
+
+
+@pytest.mark.slow
+def test_study_script_quick_json(tmp_path) -> None:
+    import pathlib
+    import subprocess
+    import sys
+
+    script = pathlib.Path(__file__).resolve().parents[1] / "benchmarks" / "study_finite_size.py"
+    r = subprocess.run([sys.executable, str(script), "--states", "elastic", "a0.8", "--quick",
+                        "--json", "--no-figures", "--out", str(tmp_path)],
+                       capture_output=True, text=True, timeout=1800)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    for st in ("elastic", "a0.8"):
+        rows = out[st]["rows"]
+        assert len(rows) == 2 and all(row["D"] > 0 for row in rows)
+        assert rows[0]["diff_predicted"] == 0.0
+    assert out["elastic"]["rows"][1]["diff_predicted"] > 0  # the larger box has larger D*
