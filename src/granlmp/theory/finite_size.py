@@ -422,6 +422,9 @@ def finite_size_term(scene: Any, D_star: float | None = None,
     small cooling boxes); positive: the transverse-mode enhancement near L_shear wins.
     ``None`` where it is not assessed: d = 2 (no infinite-box limit; see
     :func:`box_difference`) and boxes at or beyond L_shear (no stationary state).
+    Measured (docs/finite-size.md): the term is right at n sigma^3 = 0.5 (amplitude
+    1.006 ± 0.049) but 1.45 ± 0.08 times too small for a dilute gas (packing 0.1, where
+    k_min lambda >= 0.3); the uncertainty returned does not include that.
 
     >>> from granlmp.scene import Scene
     >>> sc = Scene.from_dict({"dim": 3, "n_particles": 1000, "reduced_density": 0.5,
