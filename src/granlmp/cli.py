@@ -102,6 +102,8 @@ def cmd_run(a: argparse.Namespace) -> int:
         raise CliError("--hard-sphere-limit: only for --engine lammps (the event-driven "
                        "engine is already hard spheres)")
     out = Path(a.out) if a.out else _default_out(a.scene)
+    if a.box_series is not None:
+        return _run_box_series(scene, a, out)
     res = run_scene(scene, a.engine, out, force=a.force, progress=not a.json and not a.quiet,
                     dump=a.dump)
     if not res["homogeneity"]["homogeneous"] and not a.allow_inhomogeneous:
@@ -141,6 +143,17 @@ def _hard_sphere_rows(scene: Scene, res: dict[str, Any], out: Path, method: str,
     h = limit_for_run(scene, res, out, method, force=force, progress=not quiet)
     res["hard_sphere_limit"] = h.to_dict()
     return list(limit_rows(h))
+
+
+def _run_box_series(scene: Scene, a: argparse.Namespace, out: Path) -> int:
+    from granlmp.workflow.box_series import run_box_series, series_table
+
+    if not 2 <= a.box_series <= 12:
+        raise CliError(f"--box-series: K must be in [2, 12], got {a.box_series}")
+    series = run_box_series(scene, a.box_series, out / "box_series", a.engine,
+                            progress=not a.json and not a.quiet)
+    _emit(series.to_dict(), a.json, series_table(series))
+    return 0
 
 
 def cmd_compare(a: argparse.Namespace) -> int:
@@ -266,6 +279,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar")
     r.add_argument("--dump", action="store_true",
                    help="also write replica 0 as a LAMMPS dump (xu yu zu vx vy vz) for MDAnalysis")
+    r.add_argument("--box-series", type=int, metavar="K", default=None,
+                   help="run K box sizes (the Scene's N the largest) and fit the box law")
     r.add_argument("--json", action="store_true")
     r.add_argument("--hard-sphere-limit", nargs="?", const="correction", default=None,
                    choices=("correction", "richardson"),

@@ -329,8 +329,8 @@ def error_budget(analysis: DiffusionAnalysis, scene: Scene | None = None,
     stat, stat_u = _statistical(r, value, err, notes)
     fw = _fit_window(analysis, estimator, value, notes)
     fs = finite_size(scene, r) if callable(finite_size) else finite_size
-    if fs is None:
-        notes["finite_size"] = "not assessed"
+    notes["finite_size"] = "not assessed" if fs is None else (
+        "size of the periodic box's term on D* (docs/finite-size.md)")
     conc, not_dilute = _concentration(analysis, scene, zeta_reference, notes)
     if engine == "lammps":
         notes["softness"] = "not assessed" if softness is None else (

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import math
 from typing import Any
 
 import numpy as np
@@ -51,10 +52,42 @@ def _softness(scene: Scene, engine: str) -> float | None:
     return None if term is None else abs(term[0])
 
 
+def _box_corrected(scene: Scene, D: float | None, D_err: float | None,
+                   fit_range: list[float] | None) -> dict[str, float | None]:
+    """D_einstein with the periodic box's term removed (elastic 3D; None otherwise)."""
+    from granlmp.theory.finite_size import box_corrected
+
+    bc = None
+    if D is not None and fit_range is not None:
+        try:
+            err = D_err if D_err is not None and math.isfinite(D_err) else 0.0
+            bc = box_corrected(scene, D, err, (fit_range[0], fit_range[1]))
+        except ValueError:  # a window too short for the mode sum: not assessed
+            bc = None
+    if bc is None or not all(math.isfinite(x) for x in bc):
+        return {"D_einstein_box_corrected": None, "D_einstein_box_corrected_err": None}
+    return {"D_einstein_box_corrected": float(bc[0]), "D_einstein_box_corrected_err": float(bc[1])}
+
+
+def box_term(scene: Scene, r: Any) -> float | None:
+    """The error budget's finite_size component: |box term| / D* for the run's box and
+    window (theory.finite_size, docs/finite-size.md); None where it is not assessed."""
+    from granlmp.theory.finite_size import finite_size_term
+
+    if r.D_einstein is None or not r.fit_range:
+        return None
+    try:
+        term = finite_size_term(scene, D_star=r.D_einstein, D_star_err=r.D_einstein_err,
+                                fit_range=(r.fit_range[0], r.fit_range[1]))
+    except ValueError:  # a window too short for the mode sum
+        return None
+    return None if term is None or not math.isfinite(term[0]) else abs(float(term[0]))
+
+
 def summarize(trajectories: list[Trajectory], engine: str,
               analysis: DiffusionAnalysis | None = None,
               zeta_reference: tuple[float, float] | None = None,
-              finite_size: FiniteSize = None) -> dict[str, Any]:
+              finite_size: FiniteSize = box_term) -> dict[str, Any]:
     """Analyse ``trajectories`` (replicas of one Scene) and set them beside the theory.
 
     ``error_budget`` (Einstein D*) and ``error_budget_green_kubo`` come from
@@ -79,6 +112,7 @@ def summarize(trajectories: list[Trajectory], engine: str,
     if th.get("zeta_a2") is not None:
         out["zeta_theory_a2"] = th["zeta_a2"]
     out["omega1_theory"] = th["omega1"]
+    out.update(_box_corrected(scene, out["D_einstein"], out["D_einstein_err"], r.fit_range))
     for name in ("D_einstein", "D_green_kubo"):  # None when its observable is left out
         out[f"{name}_over_theory"] = out[name] / th["D"] if out[name] is not None else None
     cpp = [float(t.collisions_per_particle[-1]) for t in trajectories]
