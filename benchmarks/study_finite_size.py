@@ -191,21 +191,27 @@ def table(rows: list[Row], summary: dict) -> str:
                    f"{r.diff_measured_err:.5f} | {r.diff_predicted:+.5f} | "
                    f"{r.box_term:+.5f} ± {r.box_term_err:.5f} | {tr} |")
     s = summary
-    out += ["", f"amplitude of the box law (free fit) c = {s['amplitude']:.3f} ± "
-            f"{s['amplitude_err']:.3f}, chi2/dof = {s['chi2_per_dof_free']:.2f}; with c = 1: "
-            f"D* - box term = {s['offset_theory']:.5f} ± {s['offset_theory_err']:.5f}, "
-            f"chi2/dof = {s['chi2_per_dof_theory']:.2f}"]
+    out += ["", f"amplitude of the box law (free fit) c = {_num(s['amplitude'], '.3f')} ± "
+            f"{_num(s['amplitude_err'], '.3f')}, chi2/dof = "
+            f"{_num(s['chi2_per_dof_free'], '.2f')}; with c = 1: D* - box term = "
+            f"{_num(s['offset_theory'], '.5f')} ± {_num(s['offset_theory_err'], '.5f')}, "
+            f"chi2/dof = {_num(s['chi2_per_dof_theory'], '.2f')}"]
     rs = s["restricted"]
     if rs is not None:
         out.append(f"boxes with k_min lambda < {K_LAMBDA_MAX} only ({rs['n_boxes']}): c = "
-                   f"{rs['amplitude']:.3f} ± {rs['amplitude_err']:.3f}, chi2/dof = "
-                   + ("-" if rs["chi2_per_dof"] is None else f"{rs['chi2_per_dof']:.2f}")
+                   f"{_num(rs['amplitude'], '.3f')} ± {_num(rs['amplitude_err'], '.3f')}, "
+                   f"chi2/dof = {_num(rs['chi2_per_dof'], '.2f')}"
                    + ("" if rs["D_inf"] is None else
                       f", D* without the box = {rs['D_inf']:.5f} ± {rs['D_inf_err']:.5f}"))
     if s["D_inf_fit"] is not None:
         out.append(f"D* without the box (free fit) = {s['D_inf_fit']:.5f} ± "
                    f"{s['D_inf_fit_err']:.5f}")
     return "\n".join(out)
+
+
+def _num(x: float | None, spec: str) -> str:
+    """``x`` formatted, or "-" where a fit had too few boxes to give it."""
+    return "-" if x is None else format(x, spec)
 
 
 def figure(rows: list[Row], summary: dict, path: Path) -> None:

@@ -60,7 +60,7 @@ def test_hooks_and_lammps_softness_note():
     assert lmp.softness is None and lmp.notes["softness"] == "not assessed"
     b = error_budget(a, engine="lammps", softness=0.02, finite_size=lambda sc, r: 0.5)
     assert (b.softness, b.finite_size) == (0.02, 0.5)
-    assert b.dominant == "finite_size" and "finite_size" not in b.notes
+    assert b.dominant == "finite_size" and "not assessed" not in b.notes["finite_size"]
     assert error_budget(a, engine="edmd", softness=0.02).softness is None  # hard spheres
     with pytest.raises(ValueError, match="estimator"):
         error_budget(a, estimator="kubo")

@@ -27,7 +27,8 @@ def test_results_json_carries_budgets_and_one_flags_list():
     for name in ("error_budget", "error_budget_green_kubo"):
         b = res[name]
         assert all(k in b for k in KEYS)
-        assert b["finite_size"] is None and b["concentration"] is None and b["softness"] is None
+        assert 0 < b["finite_size"] < 0.05  # the box term of a 3D box (theory.finite_size)
+        assert b["concentration"] is None and b["softness"] is None
         assert b["dominant"] in ("statistical", "fit_window")
     assert res["flags"] == [] and res["zeta_reference"] is None
     short = _result(s_max=6.0)          # the window cannot start past 5/omega1
@@ -39,7 +40,8 @@ def test_report_rows_and_sweep_table_show_the_budget():
     rows = dict(result_rows(res))
     line = rows["D* Einstein error budget"]
     assert line.startswith("total ") and f"({res['error_budget']['dominant']})" in line
-    assert "finite_size not assessed" in line and "softness -" in line
+    assert f"finite_size {100 * res['error_budget']['finite_size']:.2g}%" in line
+    assert "softness -" in line
     assert "bar ±41%" in line                       # 4 replicas: 1/sqrt(6)
     assert rows["fit window"].startswith("s = ") and "collisions per particle" in rows[
         "fit window"]

@@ -64,6 +64,8 @@ def _wait_for_signal(reason, signals):
         time.sleep(0.01)
 
 signal.signal(signal.SIGTERM, _sigterm)
+# Ctrl-C as at a terminal even when the test runner was started with SIGINT ignored
+signal.signal(signal.SIGINT, signal.default_int_handler)
 engine._checkpoint_hook = _wait_for_signal
 sc = Scene.from_dict(json.loads(sys.argv[1]), warn=False)
 try:

@@ -59,7 +59,6 @@ import json, os, shutil, signal, sys
 import numpy as np
 from mpi4py import MPI
 from granlmp import Scene
-import granlmp.lammps.engine as engine
 from granlmp.lammps import run
 
 # Ctrl-C as at a terminal even when the test runner was started with SIGINT ignored
@@ -81,7 +80,6 @@ try:
 except KeyboardInterrupt:
     stopped = True
 stopped = comm.allgather(stopped)
-engine.write_checkpoint = write
 with np.load(ck) as z:
     before = json.loads(str(z["header"]))["n_samples"]
 if comm.rank == 0:
@@ -92,8 +90,6 @@ if comm.rank == 0:
     tr.save(sys.argv[3])
     print("RESULT", json.dumps({"stopped": stopped, "before": before}), flush=True)
 """
-
-
 
 
 def _mpirun(code: str, *args: str, cwd: Path) -> dict:

@@ -30,8 +30,8 @@ DATA = Path(__file__).parent / "data"
 #: Written by the LAMMPS engine before the typed state (checkpoint format version 1).
 V1_CHECKPOINT = DATA / "lammps_checkpoint_v1.npz"
 V1_SCENE = dict(dim=3, n_particles=40, alpha=0.9, packing_fraction=0.1, s_equilibrate=0.05,
-                s_max=0.1, sample_interval=0.05, cooling="free", lammps={"tc_over_tau": 5e-3},
-                tracers=dict(kind="self", count=4))
+                n_replicas=1, s_max=0.1, sample_interval=0.05, cooling="free",
+                lammps={"tc_over_tau": 5e-3}, tracers=dict(kind="self", count=4))
 
 
 # ------------------------------------------------------------------ RunningMean

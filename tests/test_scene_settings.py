@@ -89,7 +89,7 @@ def test_key_holds_only_settings_that_differ_from_defaults():
     assert d["lammps"] == {"tc_over_tau": 1e-3} and d["edmd"] == {"tc_model": 0.0}
     # keys recorded by the untyped settings for scenes with non-default settings
     free = {**BASE, "n_particles": 300, "s_equilibrate": 0.2, "s_max": 2.0,
-            "sample_interval": 0.05, "cooling": "free", "seed": 3,
+            "sample_interval": 0.05, "cooling": "free", "seed": 3, "n_replicas": 1,
             "lammps": {"tc_over_tau": 5e-3}, "tracers": {"kind": "self", "count": 30}}
     assert Scene.from_dict(free, warn=False).key() == "dcf5d06b603a6a00"
     imp = {**free, "n_particles": 400, "alpha": 0.8, "packing_fraction": 0.15,

@@ -7,7 +7,8 @@ numbers are the defaults of :class:`PlanRules`):
   instability lengths (:func:`granlmp.theory.instability_lengths`), at most 2000
   particles and never below the validator's smallest box (:func:`particles_for`). It is
   not lowered for a modest target: a smaller box is cheaper per replica but biases D*
-  by a finite-size term that is not assessed yet;
+  by the box term (:func:`granlmp.theory.finite_size.finite_size_term`), which the probe
+  assesses and the predicted budget carries;
 * ``sample_interval`` resolves the initial decay of C_vv* (at most 0.1/omega1*, Eq. 4.6),
   ``s_max`` = 40/omega1*, so that the default fit window [5/omega1*, s_max/3] is
   diffusive, doubled and quadrupled while the probed floor is not below the target (a
@@ -25,7 +26,7 @@ numbers are the defaults of :class:`PlanRules`):
   (quadrature) at most the target;
 * CPU from :mod:`granlmp.workflow.cost_model` (calibrated on this machine, cached).
 
-Where the target is not above the systematic floor (the drift and concentration terms,
+Where the target is not above the systematic floor (the drift, box and concentration terms,
 which more replicas do not reduce), or no stable box exists, the plan says so
 (``reachable = False``), gives the best reachable error and plans for the floor plus half
 of it in statistics. Measurements behind the rules: docs/error-budget.md, "Planning a run".
@@ -302,6 +303,7 @@ def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_
     c0 = time.process_time()
     trajs = [run_engine("edmd", sc, replica=k) for k in range(n_replicas)]
     from granlmp.analysis.budget import error_budget
+    from granlmp.workflow.summary import box_term
 
     analysis = DiffusionAnalysis(trajs).run()
     res = analysis.results
@@ -310,7 +312,8 @@ def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_
     drift, drift_err = _drift(analysis)
     sd1 = res.D_einstein_err * math.sqrt(n_replicas) / _student(n_replicas) / res.D_einstein
     probe = Probe(n_replicas=n_replicas, D_einstein=float(res.D_einstein),
-                  rel_sd_replica=float(sd1), budget=error_budget(analysis, sc, engine),
+                  rel_sd_replica=float(sd1), budget=error_budget(analysis, sc, engine,
+                                                         finite_size=box_term),
                   drift=float(drift), drift_err=float(drift_err),
                   fit_range=[float(x) for x in res.fit_range or []],
                   cpu_s=time.process_time() - c0, seed=PROBE_SEED)
