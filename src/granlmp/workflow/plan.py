@@ -387,8 +387,7 @@ def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None =
     goal = _goal(target_error, floor)
     if goal > target_error:
         notes.append(f"target {target_error:.3g} is not above the systematic floor "
-                     f"{floor:.3g} (fit-window drift {probe.drift:+.2%}); planned for "
-                     f"{goal:.3g}")
+                     f"{floor:.3g} ({_floor_terms(probe)}); planned for {goal:.3g}")
     b = replicas_for(probe, goal, engine, rules)
     reachable = stable and floor < target_error and b is not None
     if b is None:
@@ -423,10 +422,20 @@ def _longest_useful(scene: Scene, engine: str, target: float, rules: PlanRules,
             best = (floor, sc, probe)
         if floor < target:
             break
-        notes.append(f"s_max = {sc.s_max:g}: floor {floor:.3g} (fit-window drift "
-                     f"{probe.drift:+.2%} ± {probe.drift_err:.2%})")
+        notes.append(f"s_max = {sc.s_max:g}: floor {floor:.3g} ({_floor_terms(probe)})")
     assert best is not None
     return best[1], best[2]
+
+
+def _floor_terms(probe: Probe) -> str:
+    """The systematic floor's parts, as a note: the drift (with its error) and the box and
+    concentration terms where assessed."""
+    pb = probe.budget
+    parts = [f"fit-window drift {probe.drift:+.2%} ± {probe.drift_err:.2%}"]
+    parts += [f"{name} {v:.2%}" for name, v in (("box term", pb.finite_size),
+                                                  ("concentration", pb.concentration))
+              if v is not None]
+    return ", ".join(parts)
 
 
 def _goal(target: float, floor: float) -> float:
