@@ -6,8 +6,8 @@ both engines. Every state is planned by :func:`granlmp.workflow.plan.plan` (box 
 error, s_max from omega1*)
 at the smallest error of ``TARGETS`` whose predicted CPU (both engines, all states) fits
 ``CPU_BUDGET_S``, i.e. the demo's ten minutes on two cores; where a state's systematic
-floor (the fit-window drift) is above that error, the plan says so and the report shows
-it. The report gives every state's predicted and achieved error budget and CPU.
+floor (the fit-window drift and the box term) is above that error, the plan says so and
+the report shows it. The report gives every state's predicted and achieved error budget and CPU.
 """
 
 from __future__ import annotations
@@ -159,8 +159,9 @@ def _report(rows: list[dict[str, Any]], table: str, budget: str, target: float,
         "",
         "Predicted (the plan) against achieved (the run's error budget, relative one sigma "
         "on the Einstein D*); 'floor' is the error more replicas cannot reduce (the "
-        "fit-window drift measured by the probe), marked where it is above the target; "
-        "'dominant' names the largest component. The finite-size term is not assessed.",
+        "fit-window drift measured by the probe and the box term of the planned box, in "
+        "quadrature), marked where it is above the target; 'dominant' names the largest "
+        "component.",
         "",
         budget,
         "",
