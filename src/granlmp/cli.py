@@ -234,6 +234,14 @@ def cmd_lammps(a: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------- parser
+def _add_hard_sphere_limit(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--hard-sphere-limit", nargs="?", const="correction", default=None,
+                   choices=("correction", "richardson"),
+                   help="LAMMPS: also the t_c -> 0 estimates of D*, zeta*, phi with errors: "
+                   "'correction' (default, leading-order bias removed) or 'richardson' "
+                   "(a second run at 3x tc_over_tau, extrapolated)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="granlmp", description="Diffusion in freely cooling granular gases: kinetic "
@@ -282,11 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--box-series", type=int, metavar="K", default=None,
                    help="run K box sizes (the Scene's N the largest) and fit the box law")
     r.add_argument("--json", action="store_true")
-    r.add_argument("--hard-sphere-limit", nargs="?", const="correction", default=None,
-                   choices=("correction", "richardson"),
-                   help="LAMMPS: also the t_c -> 0 estimates of D*, zeta*, phi with errors: "
-                   "'correction' (default, leading-order bias removed) or 'richardson' "
-                   "(a second run at 3x tc_over_tau, extrapolated)")
+    _add_hard_sphere_limit(r)
     r.set_defaults(func=cmd_run)
 
     c = sub.add_parser("compare", help="both engines on one Scene, side by side with theory")
@@ -295,11 +299,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--engines", default="edmd,lammps")
     c.add_argument("--force", action="store_true")
     c.add_argument("--json", action="store_true")
-    c.add_argument("--hard-sphere-limit", nargs="?", const="correction", default=None,
-                   choices=("correction", "richardson"),
-                   help="LAMMPS: also the t_c -> 0 estimates of D*, zeta*, phi with errors: "
-                   "'correction' (default, leading-order bias removed) or 'richardson' "
-                   "(a second run at 3x tc_over_tau, extrapolated)")
+    _add_hard_sphere_limit(c)
     c.set_defaults(func=cmd_compare)
 
     w = sub.add_parser("sweep", help="a grid of Scenes, in parallel, resumable")
