@@ -48,7 +48,6 @@ class CellGrid {
   // Index parts of the wrapped coordinates c - 1, c, c + 1 along an axis, and their
   // periodic shifts (the same for every axis): a table lookup instead of branches.
   const int32_t* neighbour_parts(int axis, int c) const { return &neighbour_part_[axis][3 * c]; }
-  const double* neighbour_shifts(int c) const { return &neighbour_shift_[3 * c]; }
   void neighbour_tables(const int32_t* cell, int idx[D][3], double sh[D][3]) const {
     for (int k = 0; k < D; ++k) {
       const int c3 = 3 * cell[k];

@@ -14,9 +14,6 @@ namespace edmd {
 template <int D>
 class CollisionClock {
  public:
-  // Number of values save() writes and load() reads.
-  static constexpr int kStateSize = 6;
-
   CollisionClock() = default;
   CollisionClock(double number_density, int n_fluid)
       : number_density_(number_density), n_fluid_(n_fluid) {}

@@ -168,7 +168,10 @@ class System {
 
  private:
   // ------------------------------------------------------------------ data
-  Params params_;
+  // from Params, what the loop reads (the rest lives in the grid, clock, TC model, watchdog)
+  int n_fluid_;
+  double number_density_;
+  double alpha_[2][2];
   int n_;
   double box_;
   bool has_impurities_;
@@ -229,6 +232,8 @@ class System {
 
   void place_particles(const double* pos, const double* vel, const int* species);
   void recompute_energy();
+  // Sum of the stored fluid velocities squared (energy and temperature share it).
+  double fluid_v2_sum() const;
   // Permute the storage so particles of one cell are contiguous and cells are in index
   // order (counting sort, stable in the old slot order: deterministic). O(N).
   void sort_by_cell();

@@ -280,7 +280,7 @@ inline void System<D>::collide(int i, int j, double t) {
   }
   const int si = a.counter & 1u, sj = b.counter & 1u;
   const double mi = mass_[si], mj = mass_[sj];
-  double al = force_elastic_ ? 1.0 : params_.alpha[si][sj];
+  double al = force_elastic_ ? 1.0 : alpha_[si][sj];
   bool tc_elastic;
   al = tc_model_.restitution(al, t, ev[i].t_last_collision, ev[j].t_last_collision,
                              clock_.lambda(), tc_elastic);
@@ -328,7 +328,7 @@ inline void System<D>::after_collision() {
       counters_.collisions - last_rescale_collisions_ >= (uint64_t)rescale_every_) {
     last_rescale_collisions_ = counters_.collisions;
     const double lambda = clock_.lambda();
-    double T0 = lambda * lambda * 2.0 * fluid_energy_ / (D * (double)params_.n_fluid);
+    double T0 = lambda * lambda * 2.0 * fluid_energy_ / (D * (double)n_fluid_);
     if (!(T0 > 0) || !std::isfinite(T0)) throw CollapseError("fluid temperature is zero");
     accum_log_ += std::log(T0 / rescale_T_);
     scale_velocities(std::sqrt(rescale_T_ / T0));

@@ -6,14 +6,20 @@
 namespace edmd {
 
 template <int D>
-inline double System<D>::temperature() const {
+inline double System<D>::fluid_v2_sum() const {
   double e = 0;
-  for (int i = 0; i < params_.n_fluid; ++i) {
+  for (int i = 0; i < n_fluid_; ++i) {
     double v2 = 0;
     for (int k = 0; k < D; ++k) v2 += hot[i].v[k] * hot[i].v[k];
     e += v2;
   }
-  return clock_.lambda() * clock_.lambda() * mass_[0] * e / (D * (double)params_.n_fluid);
+  return e;
+}
+
+template <int D>
+inline double System<D>::temperature() const {
+  return clock_.lambda() * clock_.lambda() * mass_[0] * fluid_v2_sum() /
+         (D * (double)n_fluid_);
 }
 
 template <int D>

@@ -38,12 +38,13 @@ inline bool check_species(const int* species, int n, int n_fluid) {
 
 template <int D>
 System<D>::System(const Params& p, const double* pos, const double* vel, const int* species, int n)
-    : params_(p), n_(n), box_(p.box_length),
+    : n_fluid_(p.n_fluid), number_density_(p.number_density), n_(n), box_(p.box_length),
       has_impurities_((validate(p, n), check_species(species, n, p.n_fluid))),
       clock_(p.number_density, p.n_fluid), tc_model_(p.tc), watchdog_(p.collapse_ratio) {
   for (int a = 0; a < 2; ++a) {
     mass_[a] = p.mass[a];
     for (int b = 0; b < 2; ++b) {
+      alpha_[a][b] = p.alpha[a][b];
       sigma_[a][b] = 0.5 * (p.diam[a] + p.diam[b]);
       sigma2_[a][b] = sigma_[a][b] * sigma_[a][b];
     }
@@ -202,23 +203,17 @@ inline void System<D>::permute(V& a, const std::vector<int32_t>& order) {
 
 template <int D>
 inline void System<D>::recompute_energy() {
-  double e = 0;
-  for (int i = 0; i < params_.n_fluid; ++i) {
-    double v2 = 0;
-    for (int k = 0; k < D; ++k) v2 += hot[i].v[k] * hot[i].v[k];
-    e += v2;
-  }
-  fluid_energy_ = 0.5 * mass_[0] * e;
+  fluid_energy_ = 0.5 * mass_[0] * fluid_v2_sum();
   clock_.set_energy(fluid_energy_);
 }
 
 template <int D>
 inline void System<D>::build_queue(bool predict) {
   // Bucket width: a few events per bucket; the year spans a few event times per particle.
-  double T = 2.0 * fluid_energy_ / (D * (double)params_.n_fluid);
+  double T = 2.0 * fluid_energy_ / (D * (double)n_fluid_);
   double vbar = std::sqrt(std::max(T, 1e-300) / mass_[0]);
   double tau_cross = grid_.width() / (vbar * 1.6);
-  double tau_coll = 1.0 / (params_.number_density * 4.0 * vbar + 1e-300);
+  double tau_coll = 1.0 / (number_density_ * 4.0 * vbar + 1e-300);
   double tau = 1.0 / (1.0 / tau_cross + 1.0 / tau_coll);
   double dt = bucket_events_ * tau / n_;
   if (!(dt > 0) || !std::isfinite(dt)) dt = 1.0;
