@@ -33,6 +33,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy import stats
 
+from granlmp.analysis.diffusion import t_factor
+
 if TYPE_CHECKING:  # pragma: no cover
     from granlmp.analysis.diffusion import DiffusionAnalysis, Results
     from granlmp.scene import Scene
@@ -145,7 +147,7 @@ def window_drift(s: np.ndarray, curve: np.ndarray, blocks: np.ndarray,
     d_b = np.array([est(b, halves[1]) - est(b, halves[0]) for b in blocks])
     nb = len(d_b)
     sd = float(d_b.std(ddof=1)) / math.sqrt(nb) if nb >= 2 else math.nan
-    t68 = float(stats.t.ppf(0.5 + 0.6827 / 2, max(nb - 1, 1)))
+    t68 = t_factor(nb)
     t_lim = float(stats.t.ppf(0.5 + DRIFT_LEVEL / 2, max(nb - 1, 1)))
     delta = late - early
     # (a drift at round-off level is no drift, however small the block spread)

@@ -109,7 +109,7 @@ class Results:
         return out
 
 
-def _t_factor(n: int) -> float:
+def t_factor(n: int) -> float:
     """Student-t multiplier for a 68.27% two-sided interval with n - 1 dof."""
     return float(stats.t.ppf(0.5 + 0.6827 / 2, max(n - 1, 1)))
 
@@ -120,7 +120,7 @@ def _sem(values: np.ndarray) -> Any:
     b = values.shape[0]
     if b < 2:
         return np.full(values.shape[1:], math.nan) if values.ndim > 1 else math.nan
-    return values.std(axis=0, ddof=1) / math.sqrt(b) * _t_factor(b)
+    return values.std(axis=0, ddof=1) / math.sqrt(b) * t_factor(b)
 
 
 def _mean_err(values: np.ndarray) -> tuple[float, float]:

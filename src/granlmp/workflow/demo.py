@@ -21,8 +21,9 @@ import tomli_w
 from granlmp import __version__
 from granlmp.io import atomic_write_text
 from granlmp.workflow.plan import Plan, PlanRules, plan
-from granlmp.workflow.report import pm
-from granlmp.workflow.sweep import point_name, run_sweep
+from granlmp.workflow.points import point_name
+from granlmp.workflow.report import pct, pm
+from granlmp.workflow.sweep import run_sweep
 
 #: relative errors on D* tried in order; the first whose plans fit the CPU budget is used
 TARGETS = (0.02, 0.03, 0.05, 0.1)
@@ -94,10 +95,6 @@ def run_demo(out: Path, quick: bool = False, engines: list[str] | None = None,
     return report
 
 
-def _pct(v: Any) -> str:
-    return "-" if v is None else f"{100 * v:.2g}%"
-
-
 def _budget_table(plans: list[Plan], rows: list[dict[str, Any]], engines: list[str],
                   points: list[dict[str, Any]]) -> str:
     """Per state: the plan, its predicted budget and CPU, and the achieved ones."""
@@ -110,16 +107,16 @@ def _budget_table(plans: list[Plan], rows: list[dict[str, Any]], engines: list[s
     for p, pt in zip(plans, points, strict=True):
         sc = p.scene
         cells = [f"{sc.packing_fraction:g}", f"{sc.alpha:g}", str(sc.n_particles),
-                 str(sc.n_replicas), f"{sc.s_max:g}", _pct(p.predicted_rel_error),
-                 _pct(p.best_reachable_error) + ("" if p.reachable else " (above target)")]
+                 str(sc.n_replicas), f"{sc.s_max:g}", pct(p.predicted_rel_error),
+                 pct(p.best_reachable_error) + ("" if p.reachable else " (above target)")]
         for e in engines:
             r = by.get((e, point_name(pt)))
             b = (r or {}).get("error_budget") or {}
             c = p.cost.get(e)
             cpu = ("-" if c is None else f"{c.engine_s:.3g}") + " / " + (
                 f"{r['cpu_s']:.3g}" if r else "-")
-            cells += [_pct(b.get("total")), _pct(b.get("statistical")),
-                      _pct(b.get("fit_window")), str(b.get("dominant") or "-"), cpu]
+            cells += [pct(b.get("total")), pct(b.get("statistical")),
+                      pct(b.get("fit_window")), str(b.get("dominant") or "-"), cpu]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

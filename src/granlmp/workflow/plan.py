@@ -47,12 +47,13 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from granlmp.analysis.budget import ErrorBudget
+from granlmp.analysis.diffusion import t_factor
+from granlmp.engines import ENGINES
 from granlmp.scene import MIN_BOX_DIAMETERS, Scene, SceneError
 from granlmp.theory import number_density
 from granlmp.workflow.cost_model import CostPrediction, cache_dir, cost_model
 
 PROBE_SEED = 1_000_003
-ENGINES = ("edmd", "lammps")
 _NICE_INTERVALS = (0.1, 0.05, 0.025, 0.02, 0.01, 0.005, 0.002, 0.001)
 
 
@@ -237,13 +238,6 @@ def base_scene(dim: int, packing_fraction: float, alpha: float, alpha0: float | 
 
 
 # ------------------------------------------------------------------------ probe
-def _student(b: int) -> float:
-    """The Student-t factor of a 68.27% interval from b blocks (as the analysis applies)."""
-    from scipy import stats
-
-    return float(stats.t.ppf(0.5 + 0.6827 / 2, max(b - 1, 1)))
-
-
 def _probe_key(scene: Scene) -> str:
     from granlmp import __version__
     from granlmp.workflow.summary import ANALYSIS_VERSION
@@ -310,7 +304,7 @@ def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_
     if res.D_einstein is None or not res.D_einstein > 0 or res.D_einstein_err is None:
         raise RuntimeError(f"plan: the probe at {scene.to_dict()} gave no D*")
     drift, drift_err = _drift(analysis)
-    sd1 = res.D_einstein_err * math.sqrt(n_replicas) / _student(n_replicas) / res.D_einstein
+    sd1 = res.D_einstein_err * math.sqrt(n_replicas) / t_factor(n_replicas) / res.D_einstein
     probe = Probe(n_replicas=n_replicas, D_einstein=float(res.D_einstein),
                   rel_sd_replica=float(sd1), budget=error_budget(analysis, sc, engine,
                                                          finite_size=box_term),
@@ -340,7 +334,7 @@ def predicted_budget(probe: Probe, b: int, engine: str) -> ErrorBudget:
     # estimate of the window's systematic, and the total never undercuts the floor
     notes["fit_window"] = (f"probe drift {probe.drift:+.2%} ± {probe.drift_err:.2%} "
                            "(late - early half of the window)")
-    return ErrorBudget(statistical=_student(b) * probe.rel_sd_replica / math.sqrt(b),
+    return ErrorBudget(statistical=t_factor(b) * probe.rel_sd_replica / math.sqrt(b),
                        statistical_uncertainty=1 / math.sqrt(2 * (b - 1)),
                        fit_window=abs(probe.drift), finite_size=pb.finite_size,
                        concentration=pb.concentration,

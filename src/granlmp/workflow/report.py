@@ -35,7 +35,7 @@ def error_basis(res: dict[str, Any]) -> str:
             "near-unstable boxes; use n_replicas >= 4")
 
 
-def _pct(v: Any) -> str:
+def pct(v: Any) -> str:
     return "-" if v is None else f"{100 * v:.2g}%"
 
 
@@ -43,7 +43,7 @@ def budget_summary(b: dict[str, Any] | None) -> str:
     """'total (dominant)' of an ``error_budget`` dict, e.g. '1.1% (fit_window)'."""
     if not b or b.get("total") is None:
         return "-"
-    return f"{_pct(b['total'])} ({b.get('dominant')})"
+    return f"{pct(b['total'])} ({b.get('dominant')})"
 
 
 def budget_text(b: dict[str, Any] | None) -> str:
@@ -57,9 +57,9 @@ def budget_text(b: dict[str, Any] | None) -> str:
             note = (b.get("notes") or {}).get(c, "")
             parts.append(f"{c} {'not assessed' if note.startswith('not assessed') else '-'}")
         elif c == "statistical" and b.get("statistical_uncertainty") is not None:
-            parts.append(f"{c} {_pct(v)} (bar ±{_pct(b['statistical_uncertainty'])})")
+            parts.append(f"{c} {pct(v)} (bar ±{pct(b['statistical_uncertainty'])})")
         else:
-            parts.append(f"{c} {_pct(v)}")
+            parts.append(f"{c} {pct(v)}")
     return f"total {budget_summary(b)}: " + ", ".join(parts)
 
 

@@ -123,8 +123,11 @@ def summarize(trajectories: list[Trajectory], engine: str,
     out["theory"] = {k: finite_tree(v) for k, v in th.items()}
     out["engine_meta"] = trajectories[0].meta
     out["complete"] = all(t.complete for t in trajectories)
-    budgets = [error_budget(analysis, scene, engine, estimator=e, finite_size=finite_size,
-                            softness=_softness(scene, engine), zeta_reference=zeta_reference)
+    # the box term and the softness bias are on the Einstein D*: computed once, for both
+    fs = finite_size(scene, r) if callable(finite_size) else finite_size
+    soft = _softness(scene, engine)
+    budgets = [error_budget(analysis, scene, engine, estimator=e, finite_size=fs,
+                            softness=soft, zeta_reference=zeta_reference)
                for e in ("einstein", "green_kubo")]
     out["error_budget"] = finite_tree(budgets[0].to_dict()) if budgets[0] else None
     out["error_budget_green_kubo"] = finite_tree(budgets[1].to_dict()) if budgets[1] else None
