@@ -275,14 +275,30 @@ def _drift(analysis: Any) -> tuple[float, float]:
 def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_replicas,
               use_cache: bool = True) -> Probe:
     """``n_replicas`` event-driven replicas of ``scene`` (seed PROBE_SEED), analysed as the
-    planned run will be; cached by Scene and code version in the planner's cache."""
+    planned run will be; cached by Scene and code version in the planner's cache. The
+    replicas serve every engine; for LAMMPS the budget gains the soft-sphere bias at the
+    Scene's settings (:func:`granlmp.workflow.hard_sphere_limit.softness_term`)."""
+    from dataclasses import replace
+
+    from granlmp.workflow.summary import softness_bias
+
+    probe = _event_driven_probe(scene, n_replicas, use_cache)
+    if engine != "lammps":
+        return probe
+    soft = softness_bias(scene, engine)
+    notes = {**probe.budget.notes, "softness": "not assessed" if soft is None else
+             "leading-order soft-sphere bias of the raw value at the Scene's settings"}
+    return replace(probe, budget=replace(probe.budget, softness=soft, notes=notes))
+
+
+def _event_driven_probe(scene: Scene, n_replicas: int, use_cache: bool) -> Probe:
     import time
 
     from granlmp.analysis import DiffusionAnalysis
     from granlmp.engines import run_engine
 
     sc = scene.replace(n_replicas=n_replicas, seed=PROBE_SEED)
-    key = _probe_key(sc) + ("" if engine == "edmd" else f"-{engine}")
+    key = _probe_key(sc)
     path = cache_dir() / "probes.json"
     cache: dict[str, Any] = {}
     if use_cache:
@@ -306,7 +322,7 @@ def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_
     drift, drift_err = _drift(analysis)
     sd1 = res.D_einstein_err * math.sqrt(n_replicas) / t_factor(n_replicas) / res.D_einstein
     probe = Probe(n_replicas=n_replicas, D_einstein=float(res.D_einstein),
-                  rel_sd_replica=float(sd1), budget=error_budget(analysis, sc, engine,
+                  rel_sd_replica=float(sd1), budget=error_budget(analysis, sc, "edmd",
                                                          finite_size=box_term),
                   drift=float(drift), drift_err=float(drift_err),
                   fit_range=[float(x) for x in res.fit_range or []],

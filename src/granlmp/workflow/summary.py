@@ -44,7 +44,7 @@ def scene_theory(scene: Scene) -> dict[str, float]:
                         scene.mass_ratio, scene.size_ratio))
 
 
-def _softness(scene: Scene, engine: str) -> float | None:
+def softness_bias(scene: Scene, engine: str) -> float | None:
     """The raw LAMMPS D*'s leading-order soft-sphere bias (docs/softness.md), or None."""
     if engine != "lammps":
         return None
@@ -125,7 +125,7 @@ def summarize(trajectories: list[Trajectory], engine: str,
     out["complete"] = all(t.complete for t in trajectories)
     # the box term and the softness bias are on the Einstein D*: computed once, for both
     fs = finite_size(scene, r) if callable(finite_size) else finite_size
-    soft = _softness(scene, engine)
+    soft = softness_bias(scene, engine)
     budgets = [error_budget(analysis, scene, engine, estimator=e, finite_size=fs,
                             softness=soft, zeta_reference=zeta_reference)
                for e in ("einstein", "green_kubo")]
