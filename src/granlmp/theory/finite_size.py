@@ -144,13 +144,9 @@ def hydro(dim: int, packing_fraction: float, alpha: float, D_star: float,
 
 
 # ---------------------------------------------------------------- lattice sums
-def _lattice(dim: int, M: int) -> tuple[np.ndarray, np.ndarray]:
-    """Shells m = |n|^2 <= M^2 of Z^d (n != 0) and their multiplicities."""
-    return _lattice_cached(dim, M)
-
-
 @functools.lru_cache(maxsize=8)
-def _lattice_cached(dim: int, M: int) -> tuple[np.ndarray, np.ndarray]:
+def _lattice(dim: int, M: int) -> tuple[np.ndarray, np.ndarray]:
+    """Shells m = |n|^2 <= M^2 of Z^d (n != 0) and their multiplicities (cached)."""
     r = np.arange(-M, M + 1)
     m = (r**2)[:, None] + (r**2)[None, :]
     if dim == 3:
@@ -202,8 +198,9 @@ def direct_inverse_square(dim: int, delta: float, M: int | None = None) -> float
     return s - math.pi * math.log(math.pi / delta) - delta
 
 
+@functools.lru_cache(maxsize=1)
 def yeh_hummer_xi() -> float:
-    """xi = -S_3/pi from the Ewald sum (2.837297 for the simple cubic lattice)."""
+    """xi = -S_3/pi from the Ewald sum (2.837297 for the simple cubic lattice; cached)."""
     return float(-ewald_inverse_square(3) / math.pi)
 
 
@@ -275,15 +272,10 @@ def box_mode_sum(h: Hydro, L: float, window: tuple[float, float] | None = None,
     K = k0 * M  # shells up to M^2 are complete; beyond, the continuum
     tail = _radial_integral(lambda k2: _remainder(h, k2, window, ds), d, K)
     if d == 3:
-        reg = -XI_CUBIC_EWALD() / (4.0 * math.pi * L)
+        reg = -yeh_hummer_xi() / (4.0 * math.pi * L)
     else:
         reg = (ewald_inverse_square(2) + 2.0 * math.pi * math.log(L)) / (4.0 * math.pi**2)
     return float(w * (reg / (h.nu + h.D) + lat + tail))
-
-
-@functools.lru_cache(maxsize=1)
-def XI_CUBIC_EWALD() -> float:  # noqa: N802 - a constant, computed once
-    return yeh_hummer_xi()
 
 
 def _continuum_reference(h: Hydro, window: tuple[float, float] | None, ds: float) -> float:

@@ -107,6 +107,8 @@ def cooling_shift(dim: int, eta: float, alpha: float, n_fluid: int, n_impurities
     """
     from scipy.optimize import brentq
 
+    from granlmp.theory.hcs import zeta_star
+
     if n_fluid < 1 or n_impurities < 0:
         raise ValueError("n_fluid must be >= 1 and n_impurities >= 0")
     a0 = alpha if alpha0 is None else alpha0
@@ -122,8 +124,7 @@ def cooling_shift(dim: int, eta: float, alpha: float, n_fluid: int, n_impurities
     chi_f0 = _contact(dim, eta, xi, S / (1.0 + S))
     chi_00 = _contact(dim, eta, xi, S / 2.0)
     sbar = 0.5 * (1.0 + S)
-    zeta_pure = _zeta_pair(dim, 1.0, _contact(dim, eta, (math.pi / 6 if dim == 3 else
-                           math.pi / 4) * eta / v1, 0.5), 1.0, 1.0, 1.0, 1.0, 1.0, alpha)
+    zeta_pure = zeta_star(dim, eta, alpha)   # the pure fluid, Eq. 3.17
     zeta_ff = _zeta_pair(dim, nf, chi_ff, 1.0, 1.0, 1.0, 1.0, 1.0, alpha)
 
     def parts(phi: float) -> tuple[float, float]:

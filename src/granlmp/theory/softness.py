@@ -151,7 +151,7 @@ def predicted_bias(dim: int, packing_fraction: float, alpha: float, tc_over_tau:
     d_nu = dg + d2
     nu = nu_star(dim, eta, alpha)
     z = zeta_star(dim, eta, alpha)
-    om1 = math.sqrt(2.0) * nu - 0.5 * z
+    om1 = math.sqrt(2.0) * nu - 0.5 * z  # Eq. 4.6 at phi = 1 (self-diffusion)
     d_om1 = (math.sqrt(2.0) * nu * d_nu - 0.5 * z * d_zeta) / om1
     return SoftnessBias(tc=tc, zeta=d_zeta, collisions_per_s=dg + d_count, nu=d_nu,
                         D_einstein=-d_om1, structure=dg, phi=0.0)

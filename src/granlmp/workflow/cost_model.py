@@ -46,7 +46,7 @@ import numpy as np
 from granlmp import __version__
 from granlmp.io import atomic_write_text
 from granlmp.scene import Scene
-from granlmp.theory.contact import chi
+from granlmp.theory.contact import enskog_frequency, mean_free_length
 
 CACHE_FILE = "cost_model.json"
 
@@ -74,8 +74,9 @@ def cpu_model() -> str:
 def collisions_per_unit_s(dim: int, packing_fraction: float) -> float:
     """Collisions per particle per unit s (Eq. 2.22): the Enskog frequency times l/v,
     2^(1/2) pi^((d-1)/2) chi / Gamma(d/2) (6.53 at packing 0.1 in 3D, as measured)."""
-    return math.sqrt(2.0) * math.pi ** ((dim - 1) / 2) * chi(dim, packing_fraction) \
-        / math.gamma(dim / 2)
+    # l/v with v = sqrt(2 T/m) at T0 = 1
+    return enskog_frequency(dim, packing_fraction) * mean_free_length(dim, packing_fraction) \
+        / math.sqrt(2.0)
 
 
 def _fft_work(scene: Scene) -> float:
