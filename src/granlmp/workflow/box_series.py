@@ -119,9 +119,8 @@ def measure_box(scene: Scene, out_dir: str | Path, fit_range: tuple[float, float
 
     from granlmp import __version__
     from granlmp.analysis import DiffusionAnalysis
-    from granlmp.engines import run_engine
     from granlmp.io import atomic_write_text
-    from granlmp.workflow.run import _load_replica, trajectory_path
+    from granlmp.workflow.run import replica_trajectories
     from granlmp.workflow.summary import ANALYSIS_VERSION
 
     out = Path(out_dir)
@@ -136,15 +135,7 @@ def measure_box(scene: Scene, out_dir: str | Path, fit_range: tuple[float, float
                                   old["n_blocks"], old["transverse_ratio_mean"], old["cpu_s"])
     except (OSError, ValueError, KeyError, TypeError):
         pass  # absent or unusable: recompute
-    scene.save(out / "scene.toml")
-    trajs = []
-    for k in range(scene.n_replicas):
-        tp = trajectory_path(out, engine, k)
-        tr = _load_replica(tp, scene, engine)
-        if tr is None:
-            tr = run_engine(engine, scene, replica=k, progress=progress)
-            tr.save(tp)
-        trajs.append(tr)
+    trajs = replica_trajectories(scene, engine, out, progress=progress)
     r = DiffusionAnalysis(trajs, fit_range=fit_range).run().results
     tr_mean = None
     if "transverse_ratio" in trajs[0].monitors:

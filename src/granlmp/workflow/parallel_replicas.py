@@ -24,7 +24,12 @@ from pathlib import Path
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
 
-__all__ = ["run_replicas"]
+__all__ = ["replica_checkpoint_path", "run_replicas"]
+
+
+def replica_checkpoint_path(out_dir: str | Path, engine: str, replica: int) -> Path:
+    """Where an interrupted replica's checkpoint is kept (deleted once the replica is saved)."""
+    return Path(out_dir) / f"checkpoint_{engine}_r{replica}"
 
 
 def _one(engine: str, scene_toml: str, replica: int, checkpoint: str) -> Trajectory:
@@ -44,7 +49,7 @@ def run_replicas(engine: str, scene: Scene, replicas: list[int], out: Path, work
     first_error: BaseException | None = None
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         futs = {pool.submit(_one, engine, text, k,
-                            str(Path(out) / f"checkpoint_{engine}_r{k}")): k for k in replicas}
+                            str(replica_checkpoint_path(out, engine, k))): k for k in replicas}
         try:
             for fut in cf.as_completed(futs):
                 try:

@@ -31,6 +31,7 @@ from granlmp.engines import run_engine as _registered_run_engine
 from granlmp.io import atomic_write_text, strict_json
 from granlmp.scene import Scene
 from granlmp.trajectory import Trajectory
+from granlmp.workflow.parallel_replicas import replica_checkpoint_path
 from granlmp.workflow.summary import ANALYSIS_VERSION, RESULT_KEYS, summarize
 
 
@@ -147,6 +148,45 @@ def pure_reference(scene: Scene, engine: str, out: Path, force: bool = False,
     return None if z is None or dz is None else (float(z), float(dz))
 
 
+def replica_trajectories(scene: Scene, engine: str, out: Path, force: bool = False,
+                         progress: bool = False, root: bool = True, dump: bool = False,
+                         workers: int | None = None) -> list[Trajectory]:
+    """Every replica of ``scene``: loaded from ``out`` where a valid trajectory is kept,
+    otherwise run (in parallel processes where the engine allows, resuming from a
+    checkpoint) and saved by the writing rank ``root``."""
+    if root:
+        scene.save(out / "scene.toml")
+    slots: list[Trajectory | None] = []
+    for k in range(scene.n_replicas):  # replicas are independent streams (seed, replica)
+        slots.append(None if force else _load_replica(trajectory_path(out, engine, k),
+                                                      scene, engine))
+    missing = [k for k, tr in enumerate(slots) if tr is None]
+
+    def keep(k: int, tr: Trajectory) -> None:
+        slots[k] = tr
+        if root:
+            tr.save(trajectory_path(out, engine, k))
+            ck = replica_checkpoint_path(out, engine, k)
+            if ck.exists():
+                ck.unlink()
+            if dump and k == 0:
+                tr.write_lammps_dump(out / f"trajectory_{engine}_r0.lammpstrj")
+
+    n_workers = replica_workers(engine, len(missing), workers)
+    # worker processes import the registered engines; a substituted run_engine runs here
+    if n_workers > 1 and run_engine is _registered_run_engine:
+        from granlmp.workflow.parallel_replicas import run_replicas
+
+        run_replicas(engine, scene, missing, out, n_workers, keep)
+    for k in missing:
+        if slots[k] is None:
+            # an interrupted replica resumes from here (deleted once saved)
+            ck = replica_checkpoint_path(out, engine, k)
+            keep(k, run_engine(engine, scene, replica=k, progress=progress and root,
+                               checkpoint=ck))
+    return [tr for tr in slots if tr is not None]
+
+
 def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
                   progress: bool = True, plots: bool = True, dump: bool = False,
                   writer: bool | None = None,
@@ -162,37 +202,8 @@ def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = 
         if cached is not None:
             cached["cached"] = True
             return cached, None
-    if root:
-        scene.save(out / "scene.toml")
-    slots: list[Trajectory | None] = []
-    for k in range(scene.n_replicas):  # replicas are independent streams (seed, replica)
-        slots.append(None if force else _load_replica(trajectory_path(out, engine, k),
-                                                      scene, engine))
-    missing = [k for k, tr in enumerate(slots) if tr is None]
-
-    def keep(k: int, tr: Trajectory) -> None:
-        slots[k] = tr
-        if root:
-            tr.save(trajectory_path(out, engine, k))
-            ck = out / f"checkpoint_{engine}_r{k}"
-            if ck.exists():
-                ck.unlink()
-            if dump and k == 0:
-                tr.write_lammps_dump(out / f"trajectory_{engine}_r0.lammpstrj")
-
-    n_workers = replica_workers(engine, len(missing), workers)
-    # worker processes import the registered engines; a substituted run_engine runs here
-    if n_workers > 1 and run_engine is _registered_run_engine:
-        from granlmp.workflow.parallel_replicas import run_replicas
-
-        run_replicas(engine, scene, missing, out, n_workers, keep)
-    for k in missing:
-        if slots[k] is None:
-            # an interrupted replica resumes from here (deleted once saved)
-            ck = out / f"checkpoint_{engine}_r{k}"
-            keep(k, run_engine(engine, scene, replica=k, progress=progress and root,
-                               checkpoint=ck))
-    trajs = [tr for tr in slots if tr is not None]
+    trajs = replica_trajectories(scene, engine, out, force=force, progress=progress, root=root,
+                                 dump=dump, workers=workers)
     analysis = DiffusionAnalysis(trajs).run()
     # impurities: the pure fluid's measured cooling rate is the not_dilute reference
     zeta_ref = pure_reference(scene, engine, out, force, progress, root)
