@@ -43,6 +43,7 @@ from granlmp.settings import (
     Spec,
     check_number,
     check_range,
+    reject_unknown_keys,
     spec_of,
 )
 from granlmp.theory.contact import ETA_MAX, mean_free_length, number_density, sphere_volume
@@ -65,10 +66,6 @@ MIN_BOX_DIAMETERS = 5.0
 
 class SceneWarning(UserWarning):
     """A valid but risky Scene (near freezing, box beyond the HCS instability)."""
-
-
-_check_number = check_number
-_check_range = check_range
 
 
 def _spec(default: Any = dataclasses.MISSING, *, doc: str, unit: str = "",
@@ -113,10 +110,7 @@ class Tracers:
             return table
         if not isinstance(table, dict):
             raise SceneError("tracers", "must be a table")
-        allowed = {f.name for f in dataclasses.fields(cls)}
-        for key in table:
-            if key not in allowed:
-                raise SceneError(f"tracers.{key}", f"unknown key; allowed {sorted(allowed)}")
+        reject_unknown_keys("tracers.", table, {f.name for f in dataclasses.fields(cls)})
         return cls(**table)
 
 
@@ -269,9 +263,9 @@ class Scene:
         self._check("dim", int)
         self._check("n_particles", int)
         self._check("alpha", float)
-        _check_number("packing_fraction", self.packing_fraction)
+        check_number("packing_fraction", self.packing_fraction)
         fr = FREEZING_PACKING[self.dim]
-        _check_range("packing_fraction", self.packing_fraction, 0.0, fr, lo_open=True)
+        check_range("packing_fraction", self.packing_fraction, 0.0, fr, lo_open=True)
         if warn and self.packing_fraction > WARN_PACKING[self.dim]:
             warnings.warn(
                 f"packing_fraction {self.packing_fraction:g} is near freezing "
@@ -281,8 +275,8 @@ class Scene:
         self._check("cooling", str)
         self._check("s_equilibrate", float)
         self._check("s_max", float)
-        _check_number("sample_interval", self.sample_interval)
-        _check_range("sample_interval", self.sample_interval, 0.0, self.s_max, lo_open=True)
+        check_number("sample_interval", self.sample_interval)
+        check_range("sample_interval", self.sample_interval, 0.0, self.s_max, lo_open=True)
         # compared as a ratio first: a subnormal interval overflows the integer count
         if not self.s_max / self.sample_interval < 10**7:
             raise SceneError("sample_interval", f"gives more than 1e7 samples over s_max = "
@@ -328,8 +322,8 @@ class Scene:
         check("kind", str)
         if t.kind == "self":
             if t.count is not None:
-                _check_number("tracers.count", t.count, integer=True)
-                _check_range("tracers.count", t.count, 1, self.n_particles)
+                check_number("tracers.count", t.count, integer=True)
+                check_range("tracers.count", t.count, 1, self.n_particles)
             for name, val, ref in (("mass_ratio", t.mass_ratio, 1.0),
                                    ("size_ratio", t.size_ratio, 1.0)):
                 if val != ref:
@@ -341,8 +335,8 @@ class Scene:
                     raise SceneError(f"tracers.{name}", "must equal alpha for kind = 'self'")
         else:
             if t.count is not None:
-                _check_number("tracers.count", t.count, integer=True)
-                _check_range("tracers.count", t.count, 1, max(1, self.n_particles // 10))
+                check_number("tracers.count", t.count, integer=True)
+                check_range("tracers.count", t.count, 1, max(1, self.n_particles // 10))
             check("mass_ratio", float)
             check("size_ratio", float)
             for name in ("alpha0", "alpha00"):
@@ -427,10 +421,8 @@ class Scene:
         if not isinstance(data, dict):
             raise SceneError("scene", "must be a table of keys")
         data = dict(data)
-        allowed = {f.name for f in dataclasses.fields(cls)} | {"reduced_density"}
-        for key in data:
-            if key not in allowed:
-                raise SceneError(key, f"unknown key; allowed {sorted(allowed)}")
+        reject_unknown_keys("", data, {f.name for f in dataclasses.fields(cls)}
+                            | {"reduced_density"})
         for key in ("dim", "n_particles", "alpha"):
             if key not in data:
                 raise SceneError(key, "is required")
@@ -441,8 +433,8 @@ class Scene:
                              "give exactly one of packing_fraction or reduced_density")
         if has_n:
             n = data.pop("reduced_density")
-            _check_number("reduced_density", n)
-            _check_range("reduced_density", n, 0.0, None, lo_open=True)
+            check_number("reduced_density", n)
+            check_range("reduced_density", n, 0.0, None, lo_open=True)
             dim = data["dim"]
             if dim not in (2, 3):
                 raise SceneError("dim", f"must be 2 or 3, got {dim!r}")

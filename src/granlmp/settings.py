@@ -128,6 +128,13 @@ def spec_of(cls: type, name: str) -> Spec:
 _KINDS = {"float": float, "int": int, "bool": bool, "str": str}
 
 
+def reject_unknown_keys(prefix: str, table: dict[str, Any], allowed: Any) -> None:
+    """SceneError naming the first key of ``table`` not in ``allowed`` (``prefix`` + key)."""
+    for key in table:
+        if key not in allowed:
+            raise SceneError(f"{prefix}{key}", f"unknown key; allowed {sorted(allowed)}")
+
+
 class EngineSettings:
     """Base of the settings tables: validation on construction, TOML-table conversion."""
 
@@ -150,10 +157,7 @@ class EngineSettings:
             return table
         if not isinstance(table, dict):
             raise SceneError(cls.TABLE, "must be a table")
-        names = [f.name for f, _, _ in cls.specs()]
-        for key in table:
-            if key not in names:
-                raise SceneError(f"{cls.TABLE}.{key}", f"unknown key; allowed {sorted(names)}")
+        reject_unknown_keys(f"{cls.TABLE}.", table, [f.name for f, _, _ in cls.specs()])
         return cls(**table)
 
     def as_dict(self) -> dict[str, Any]:
