@@ -175,7 +175,7 @@ def _run(ds: Design, progress: bool, world: World, path: Path | None,
         if run_dir is not None:
             app = " append" if resume is not None else ""
             lmp.command(f"log {run_dir / 'log.lammps'}{app}")
-        runner = Runner(lmp, ds, world, path, text, meta, wall0, cpu0)
+        runner = Runner(lmp, ds, world, path, text, meta, wall0, cpu0, run_dir)
         runner.set_up()
         with DeferredSignals(world) as signals:
             return runner.run(signals, resume, progress)

@@ -69,9 +69,12 @@ class Runner:
     """One LAMMPS run of ``ds`` on the instance ``lmp`` (see the module docstring)."""
 
     def __init__(self, lmp: Any, ds: Design, world: World, path: Path | None, text: str,
-                 meta: dict[str, Any], wall0: float, cpu0: float):
+                 meta: dict[str, Any], wall0: float, cpu0: float,
+                 run_dir: Path | None = None):
         self.lmp, self.ds, self.world, self.path, self.text = lmp, ds, world, path, text
         self.sc = ds.scene
+        self.scene_key = self.sc.key()  # checkpoints name their Scene
+        self.run_dir = run_dir          # keep_files: the input, log and final data
         self.meta = meta
         self.wall0, self.cpu0 = wall0, cpu0
         self.sampler = Sampler(self.sc, ds.replica)
@@ -337,7 +340,7 @@ class Runner:
         if self.world.root:
             ds = self.ds
             write_checkpoint(self.path, Checkpoint(
-                scene_key=self.sc.key(), replica=ds.replica, placement=ds.placement,
+                scene_key=self.scene_key, replica=ds.replica, placement=ds.placement,
                 n_total=ds.n_total, dim=ds.dim, n_events=len(self.events),
                 tracer_ids=self.tracer_ids.tolist(), mpi_ranks=self.world.size,
                 reason=reason, state=saved, atoms=arrays, samples=self.sampler.arrays(),
@@ -389,9 +392,8 @@ class Runner:
             self._next_event(bar)
 
     def finish(self) -> Trajectory:
-        if self.sc.lammps.keep_files:
-            out = Path("runs") / "lammps" / f"{self.sc.key()}_r{self.ds.replica}" / "final.data"
-            self.lmp.command(f"write_data {out}")
+        if self.run_dir is not None:
+            self.lmp.command(f"write_data {self.run_dir / 'final.data'}")
         self.save("complete")
         self.meta.update(finish_meta(self.state, self.wall0, self.cpu0, self.ds, self.world))
         return self.sampler.trajectory(self.meta)
