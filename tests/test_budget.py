@@ -1,5 +1,6 @@
 """The error budget: each component on a case with a known answer (docs/error-budget.md)."""
 
+import json
 import math
 
 import numpy as np
@@ -47,6 +48,7 @@ def test_budget_keys_and_notes_for_hard_spheres():
     assert b.concentration is None and "self-diffusion" in b.notes["concentration"]
     assert b.total == pytest.approx(math.hypot(b.statistical, b.fit_window))
     assert b.flags == ()
+    assert ErrorBudget.from_dict(json.loads(json.dumps(d))) == b  # the JSON form round-trips
     # synthetic: one collision per unit s, so both window forms agree
     assert b.window_s == pytest.approx(tuple(r.fit_range))
     assert b.window_collisions == pytest.approx(tuple(r.fit_range))

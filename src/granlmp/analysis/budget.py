@@ -102,6 +102,19 @@ class ErrorBudget:
         out["flags"] = list(self.flags)
         return out
 
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> ErrorBudget:
+        """The inverse of :meth:`to_dict` (``total`` and ``dominant`` are derived again)."""
+
+        def pair(v: Any) -> tuple[float, float] | None:
+            return None if v is None else (float(v[0]), float(v[1]))
+
+        return cls(**{c: d.get(c) for c in COMPONENTS},
+                   statistical_uncertainty=d.get("statistical_uncertainty"),
+                   notes=dict(d.get("notes") or {}), window_s=pair(d.get("window_s")),
+                   window_collisions=pair(d.get("window_collisions")),
+                   flags=tuple(d.get("flags") or ()))
+
 
 # ------------------------------------------------------------------------ fit window
 @dataclass(frozen=True)

@@ -246,19 +246,6 @@ def _probe_key(scene: Scene) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def _budget_from_dict(d: dict[str, Any]) -> ErrorBudget:
-    from granlmp.analysis.budget import COMPONENTS
-
-    def pair(v: Any) -> tuple[float, float] | None:
-        return None if v is None else (float(v[0]), float(v[1]))
-
-    return ErrorBudget(**{c: d.get(c) for c in COMPONENTS},
-                       statistical_uncertainty=d.get("statistical_uncertainty"),
-                       notes=dict(d.get("notes") or {}), window_s=pair(d.get("window_s")),
-                       window_collisions=pair(d.get("window_collisions")),
-                       flags=tuple(d.get("flags") or ()))
-
-
 def _drift(analysis: Any) -> tuple[float, float]:
     """The fit-window rule's late-minus-early drift of the probe, relative, with its error
     (0, 0 when a half of the window is too short)."""
@@ -308,7 +295,7 @@ def _event_driven_probe(scene: Scene, n_replicas: int, use_cache: bool) -> Probe
             cache = {}
         if isinstance(cache, dict) and key in cache:
             d = dict(cache[key])
-            d["budget"] = _budget_from_dict(d["budget"])
+            d["budget"] = ErrorBudget.from_dict(d["budget"])
             return Probe(**d)
     c0 = time.process_time()
     trajs = [run_engine("edmd", sc, replica=k) for k in range(n_replicas)]
