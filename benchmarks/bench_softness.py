@@ -3,7 +3,8 @@
 For each point (tc_over_tau, dt_over_tc, packing_fraction, alpha) one Scene (same N, box,
 window, seed) runs with both engines; the quantities are the cooling rate zeta* (Eq. 2.25),
 the collisions per unit s (Eq. 2.22), the Einstein D* (Eq. 3.13, over the window the
-analysis states in ``fit_range``) and, for impurity scenes, the temperature ratio phi
+analysis states in ``fit_range``), the initial decay rate of C_vv* omega1* (Eq. 4.3, fitted)
+and, for impurity scenes (``--impurity M0,SIGMA0,ALPHA0,COUNT``), the temperature ratio phi
 (Eq. 3.15). bias = lammps/edmd - 1 with its error from both statistical errors. The
 event-driven side may use more replicas of the same Scene (``--edmd-replicas``; replicas
 0..n-1 of LAMMPS are a subset): it is cheap and its error then hardly enters the bias.
@@ -41,16 +42,23 @@ from granlmp.workflow.hard_sphere_limit import scene_bias
 from granlmp.workflow.run import run_scene
 
 QUANTITIES = (("zeta", "zeta_measured"), ("collisions_per_s", None),
-              ("D_einstein", "D_einstein"), ("phi", "phi_measured"))
+              ("D_einstein", "D_einstein"), ("phi", "phi_measured"), ("omega1", "omega1_fit"))
 
 
 def scene_for(n: int, phi: float, alpha: float, replicas: int, s_max: float, seed: int,
-              tc: float | None = None, dt: float | None = None) -> Scene:
+              tc: float | None = None, dt: float | None = None,
+              impurity: tuple[float, float, float, int] | None = None) -> Scene:
     """The matched Scene; the LAMMPS settings only when given (the event-driven Scene has
-    none, so its cached runs serve every LAMMPS point)."""
-    d = {"dim": 3, "n_particles": n, "packing_fraction": phi, "alpha": alpha,
-         "cooling": "rescaled", "s_equilibrate": 3.0, "s_max": s_max,
-         "sample_interval": 0.05, "seed": seed, "n_replicas": replicas}
+    none, so its cached runs serve every LAMMPS point). ``impurity``: (m0/m, sigma0/sigma,
+    alpha0, count); the comparison is of the same mixture in both engines, so the count
+    need not be dilute."""
+    d: dict[str, Any] = {"dim": 3, "n_particles": n, "packing_fraction": phi, "alpha": alpha,
+                         "cooling": "rescaled", "s_equilibrate": 3.0, "s_max": s_max,
+                         "sample_interval": 0.05, "seed": seed, "n_replicas": replicas}
+    if impurity is not None:
+        m0, s0, a0, count = impurity
+        d["tracers"] = {"kind": "impurity", "mass_ratio": m0, "size_ratio": s0,
+                        "alpha0": a0, "count": int(count)}
     if tc is not None and dt is not None:
         d["lammps"] = {"tc_over_tau": tc, "dt_over_tc": dt}
     with warnings.catch_warnings():
@@ -87,10 +95,13 @@ def _with_replicas(res: dict[str, Any], out: Path, scene: Scene, engine: str) ->
 
 
 def bench_point(args: argparse.Namespace, tc: float, dt: float) -> list[dict[str, Any]]:
-    sc = scene_for(args.n, args.phi, args.alpha, args.replicas, args.s_max, args.seed, tc, dt)
+    imp = args.impurity
+    sc = scene_for(args.n, args.phi, args.alpha, args.replicas, args.s_max, args.seed, tc, dt,
+                   imp)
     sc_e = scene_for(args.n, args.phi, args.alpha, max(args.replicas, args.edmd_replicas),
-                     args.s_max, args.seed)
-    base = Path(args.out) / f"n{args.n}_phi{args.phi:g}_a{args.alpha:g}_s{args.s_max:g}"
+                     args.s_max, args.seed, impurity=imp)
+    tag = "" if imp is None else "_imp" + "_".join(f"{v:g}" for v in imp)
+    base = Path(args.out) / f"n{args.n}_phi{args.phi:g}_a{args.alpha:g}_s{args.s_max:g}{tag}"
     out_l = base / f"lammps_tc{tc:g}_dt{dt:g}_r{args.replicas}"
     out_e = base / f"edmd_r{sc_e.n_replicas}"
     res_e = _with_replicas(run_scene(sc_e, "edmd", out_e, progress=False, plots=False),
@@ -113,6 +124,8 @@ def bench_point(args: argparse.Namespace, tc: float, dt: float) -> list[dict[str
             "alpha": args.alpha, "quantity": name, "lammps": lv, "lammps_err": le,
             "edmd": ev, "edmd_err": ee, "bias": bias, "bias_err": berr,
             "predicted": getattr(pred, name, None), "cpu_s": res_l["cpu_s"],
+            "tracers": sc.tracers.kind, "mass_ratio": sc.mass_ratio,
+            "size_ratio": sc.size_ratio, "alpha0": sc.alpha0, "n_tracers": sc.n_tracers,
             "edmd_cpu_s": res_e["cpu_s"], "n": args.n, "replicas": args.replicas,
             "edmd_replicas": sc_e.n_replicas, "s_max": args.s_max,
             "fit_range": res_l.get("fit_range")})
@@ -176,10 +189,20 @@ def main() -> None:
     ap.add_argument("--edmd-replicas", type=int, default=16)
     ap.add_argument("--s-max", type=float, default=15.0)
     ap.add_argument("--seed", type=int, default=11)
+    ap.add_argument("--impurity", default=None, metavar="M0,SIGMA0,ALPHA0,COUNT",
+                    help="impurity tracers (mass ratio, size ratio, restitution, count) "
+                         "instead of self-diffusion")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--speedup", action="store_true",
                     help="serial against parallel replicas (first --tc, --dt)")
     a = ap.parse_args()
+    if a.impurity is not None:
+        v = _floats(a.impurity, "--impurity")
+        if len(v) != 4:
+            print("bench_softness: --impurity takes four numbers M0,SIGMA0,ALPHA0,COUNT",
+                  file=sys.stderr)
+            raise SystemExit(2)
+        a.impurity = (v[0], v[1], v[2], int(v[3]))
     if a.speedup:
         print(json.dumps(speedup(a)))
         return
