@@ -286,10 +286,11 @@ def test_run_trajectory(make_scene, kw):
     d = sc.dim
     assert tr.complete and tr.engine == "lammps"
     assert tr.pos.shape == (sc.n_samples, sc.n_tracers, d) == tr.vel.shape
-    # samples on the s grid to within a few steps
+    # every sample (the first too: s counts from s_equilibrate) lands on the nearest step
+    # to its grid point: half a step, plus the step-to-step change of the rate (< 10%)
     step_s = math.sqrt(2.0 * tr.T.max()) * tr.meta["dt"] / tr.meta["ell"]
-    assert np.max(np.abs(tr.s - np.asarray(sc.s_grid))) < 20 * step_s
-    assert tr.s[0] == 0.0 and tr.t[0] == 0.0 and np.all(np.diff(tr.t) > 0)
+    assert np.max(np.abs(tr.s - np.asarray(sc.s_grid))) < 0.55 * step_s
+    assert tr.t[0] == 0.0 and np.all(np.diff(tr.t) > 0)
     assert np.all(np.isfinite(tr.T)) and np.all(tr.T > 0)
     if sc.cooling == "free":
         assert np.allclose(tr.lnT_cooled, np.log(tr.T))

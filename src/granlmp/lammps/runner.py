@@ -289,10 +289,12 @@ class Runner:
         st.dirty = True
         st.rescales += 1
 
-    def _set_zero(self) -> None:
-        """The end of equilibration: s, t and the collision count start from here."""
+    def _set_zero(self, s_target: float) -> None:
+        """The end of equilibration: t and the collision count start from here, s from its
+        target ``s_equilibrate``, so that every sample (the first included) lies within
+        half a step of the grid and replicas within one step of each other."""
         st = self.state
-        st.s_zero = self.s_now()
+        st.s_zero = s_target
         st.c_zero = self.contacts_integral()
         st.t_zero = st.step * self.ds.dt
         st.step_zero = st.step
@@ -368,7 +370,7 @@ class Runner:
         self._advance_to(s_target)
         if is_sample:
             if st.s_zero is None:
-                self._set_zero()
+                self._set_zero(s_target)
             self._sample()
             if bar is not None:
                 bar.update(1)
