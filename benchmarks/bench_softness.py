@@ -82,16 +82,27 @@ def _value(res: dict[str, Any], name: str, key: str | None,
 
 def _with_replicas(res: dict[str, Any], out: Path, scene: Scene, engine: str) -> dict[str, Any]:
     """Add the per-replica collision counts (from the saved trajectories)."""
-    from granlmp.trajectory import Trajectory
+    import numpy as np
+
     from granlmp.workflow.run import trajectory_path
 
     per = []
     for k in range(scene.n_replicas):
         p = trajectory_path(out, engine, k)
-        if p.exists():
-            per.append(float(Trajectory.load(p).collisions_per_particle[-1]))
+        if p.exists():  # one array of the archive, not the whole trajectory
+            with np.load(p, allow_pickle=False) as z:
+                per.append(float(z["collisions_per_particle"][-1]))
     res["collisions_per_replica"] = per
     return res
+
+
+def predicted(bias: Any, name: str) -> float | None:
+    """The leading-order prediction of ``name``; omega1* = 1/(2 D*) to this order (Eq. 4.6)."""
+    if bias is None:
+        return None
+    if name == "omega1":
+        return 1.0 / (1.0 + bias.D_einstein) - 1.0
+    return getattr(bias, name, None)
 
 
 def bench_point(args: argparse.Namespace, tc: float, dt: float) -> list[dict[str, Any]]:
@@ -123,7 +134,7 @@ def bench_point(args: argparse.Namespace, tc: float, dt: float) -> list[dict[str
             "tc_over_tau": tc, "dt_over_tc": dt, "packing_fraction": args.phi,
             "alpha": args.alpha, "quantity": name, "lammps": lv, "lammps_err": le,
             "edmd": ev, "edmd_err": ee, "bias": bias, "bias_err": berr,
-            "predicted": getattr(pred, name, None), "cpu_s": res_l["cpu_s"],
+            "predicted": predicted(pred, name), "cpu_s": res_l["cpu_s"],
             "tracers": sc.tracers.kind, "mass_ratio": sc.mass_ratio,
             "size_ratio": sc.size_ratio, "alpha0": sc.alpha0, "n_tracers": sc.n_tracers,
             "edmd_cpu_s": res_e["cpu_s"], "n": args.n, "replicas": args.replicas,
@@ -168,6 +179,47 @@ def speedup(args: argparse.Namespace) -> dict[str, Any]:
     return out
 
 
+def plot_rows(rows: list[dict[str, Any]], path: Path) -> None:
+    """bias against t_c/tau, one panel per quantity, one series per (state, dt/t_c), with
+    the leading-order prediction of each state as a line."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from granlmp.theory.softness import predicted_bias
+
+    names = [q for q, _ in QUANTITIES if any(r["quantity"] == q for r in rows)]
+    fig, axes = plt.subplots(1, len(names), figsize=(3.6 * len(names), 3.4), squeeze=False)
+    key = lambda r: (r["packing_fraction"], r["alpha"], r.get("tracers", "self"),  # noqa: E731
+                     r["dt_over_tc"])
+    series = sorted({key(r) for r in rows})
+    for ax, q in zip(axes[0], names, strict=True):
+        for j, k in enumerate(series):
+            pts = sorted((r for r in rows if r["quantity"] == q and key(r) == k),
+                         key=lambda r: r["tc_over_tau"])
+            if not pts:
+                continue
+            x = [r["tc_over_tau"] * (1 + 0.04 * j) for r in pts]  # offset to separate bars
+            ax.errorbar(x, [100 * r["bias"] for r in pts],
+                        [100 * (r["bias_err"] or 0.0) for r in pts], fmt="o", ms=3,
+                        capsize=2, color=f"C{j}",
+                        label=f"{k[0]:g}, {k[1]:g}{' imp.' if k[2] != 'self' else ''}, "
+                              f"dt/t_c {k[3]:g}")
+            if k[2] == "self" and q != "phi":
+                xs = [1e-3 * 10 ** (i / 20) for i in range(31)]
+                ys = [100 * (predicted(predicted_bias(3, k[0], k[1], v), q) or math.nan)
+                      for v in xs]
+                ax.plot(xs, ys, "-", color=f"C{j}", lw=0.8)
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.set_xscale("log")
+        ax.set_xlabel("t_c / tau")
+        ax.set_title(q)
+    axes[0][0].set_ylabel("LAMMPS / event-driven - 1 (%)")
+    axes[0][0].legend(fontsize=6, title="packing, alpha", title_fontsize=6)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+
+
 def _floats(text: str, name: str) -> list[float]:
     try:
         return [float(x) for x in text.split(",") if x.strip()]
@@ -195,7 +247,18 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--speedup", action="store_true",
                     help="serial against parallel replicas (first --tc, --dt)")
+    ap.add_argument("--plot", default=None, metavar="PNG",
+                    help="plot the rows of --rows (JSON lines of earlier --json runs) instead "
+                         "of running")
+    ap.add_argument("--rows", default=None, metavar="JSONL")
     a = ap.parse_args()
+    if a.plot is not None:
+        if a.rows is None:
+            print("bench_softness: --plot needs --rows JSONL", file=sys.stderr)
+            raise SystemExit(2)
+        plot_rows([json.loads(x) for x in Path(a.rows).read_text().splitlines() if x.strip()],
+                  Path(a.plot))
+        return
     if a.impurity is not None:
         v = _floats(a.impurity, "--impurity")
         if len(v) != 4:
