@@ -258,6 +258,26 @@ def test_bad_settings_fail_early(make_scene):
                       tracers=dict(kind="impurity", count=100, size_ratio=1.5)))
     with pytest.raises(LammpsSettingsError, match="replica"):
         design(make_scene(SOFT), replica=-1)
+    # 1e-2 x 0.1 of a mean free time per step: s advances 1.5e-4, samples need 100 steps
+    with pytest.raises(LammpsSettingsError, match=r"lammps.dt_over_tc.*100 steps"):
+        design(make_scene(SOFT, sample_interval=0.01,
+                          lammps={"tc_over_tau": 1e-2, "dt_over_tc": 0.1}))
+    design(make_scene(SOFT, sample_interval=0.02, lammps={"tc_over_tau": 1e-2, "dt_over_tc": 0.1}))
+
+
+def test_settings_error_crosses_processes(make_scene, tmp_path):
+    """A replica worker's LammpsSettingsError reaches the caller whole (CLI exit 2 with
+    its message), not as a broken process pool."""
+    import pickle
+
+    e = pickle.loads(pickle.dumps(LammpsSettingsError("lammps.dt_over_tc", "too coarse")))
+    assert isinstance(e, LammpsSettingsError) and e.field == "lammps.dt_over_tc"
+    assert str(e) == "lammps.dt_over_tc: too coarse"
+    from granlmp.workflow.run import run_scene
+
+    sc = make_scene(SOFT, n_replicas=2, lammps={"tc_over_tau": 0.1, "overlap_max": 0.01})
+    with pytest.raises(LammpsSettingsError, match="overlap_max"):
+        run_scene(sc, "lammps", tmp_path, progress=False, plots=False, workers=2)
     with pytest.raises(SceneError, match="pair_style"):
         make_scene(SOFT, lammps={"pair_style": "gran/hertz"})
 

@@ -32,7 +32,12 @@ class SceneError(ValueError):
 
     def __init__(self, field_name: str, message: str):
         self.field = field_name
+        self.detail = message
         super().__init__(f"{field_name}: {message}")
+
+    def __reduce__(self) -> tuple[Any, tuple[str, str]]:
+        # rebuilt from both arguments: a replica worker's error reaches the parent intact
+        return type(self), (self.field, self.detail)
 
 
 def check_number(name: str, value: Any, *, integer: bool = False) -> float:

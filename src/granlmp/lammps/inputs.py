@@ -45,6 +45,9 @@ __all__ = ["Design", "design", "render_input", "write_input", "template_path",
 
 TEMPLATE_NAME = "hcs.lmp.in"
 SETUP_END_MARKER = "# ==== END OF SETUP ===="
+#: Samples at least this many steps apart: replicas then share the s grid to 1% of the
+#: interval (each lands within half a step; DiffusionAnalysis' tolerance).
+SAMPLE_GRID_STEPS = 100
 #: Approach speed used to check the stiffness: this many sqrt(2 T0/m_eff).
 OVERLAP_CHECK_SPEEDS = 3.0
 #: Random insertion (create_atoms random ... overlap) up to these packing fractions,
@@ -151,7 +154,8 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
     here :class:`LammpsSettingsError` names the setting and its allowed range when their
     combination cannot give a faithful run: a stiffness whose expected peak overlap
     (approach speed 3 sqrt(2 T0/m_eff), exact spring-dashpot peak) exceeds
-    ``overlap_max`` times the contact distance.
+    ``overlap_max`` times the contact distance, or a step so coarse that samples are fewer
+    than ``SAMPLE_GRID_STEPS`` steps apart.
     """
     if not isinstance(replica, int) or isinstance(replica, bool) or replica < 0:
         raise LammpsSettingsError("replica", f"must be an integer >= 0, got {replica!r}")
@@ -193,13 +197,13 @@ def design(scene: Scene, replica: int = 0, placement: str | None = None) -> Desi
         # rescale_interval is in collisions per particle; convert with omega_E/nu_c.
         nu_c = math.sqrt(2.0) / ell
         ds_rescale = float(st.rescale_interval) * nu_c / omega_e
-    return Design(
+    return _check_sample_grid(Design(
         scene=scene, replica=replica, dim=d, n_fluid=scene.n_particles, n_imp=n_imp,
         box_length=L, number_density=n, ell=ell, chi=chi_c, omega_e=omega_e, tau=tau, tc=tc,
         dt=dt, zeta_star=zeta, pair_style=style, pairs=pairs, placement=placement,
         seeds=seeds, nevery=max(1, round(1.0 / (3.0 * dt_over_tc))),
         ncontact=max(1, round(1.0 / dt_over_tc)), ds_rescale=ds_rescale, notes=notes,
-        lattice=lattice, impurity_sites=imp_sites)
+        lattice=lattice, impurity_sites=imp_sites))
 
 
 def _pairs(scene: Scene, m0: float, s0: float, tc: float, dt: float) -> list[PairContact]:
@@ -212,6 +216,25 @@ def _pairs(scene: Scene, m0: float, s0: float, tc: float, dt: float) -> list[Pai
         ]
     except ValueError as exc:
         raise LammpsSettingsError("lammps.dt_over_tc", str(exc)) from None
+
+
+def _check_sample_grid(ds: Design) -> Design:
+    """``ds``, or LammpsSettingsError when its step is too coarse for the sample grid: each
+    sample lands within half a step of its s, so replicas differ by up to one step, and the
+    analysis wants them on a common grid to 1% of the interval (a step advances s by at
+    most ``ds_per_step0``, at T0 = 1, Eq. 2.22)."""
+    scene = ds.scene
+    step_s = ds.ds_per_step0
+    need = SAMPLE_GRID_STEPS * step_s
+    if scene.sample_interval < need:
+        ok = float(scene.lammps.dt_over_tc) * scene.sample_interval / need
+        raise LammpsSettingsError(
+            "lammps.dt_over_tc", f"a step advances s by {step_s:.3g}, so samples every "
+            f"sample_interval = {scene.sample_interval:g} are fewer than "
+            f"{SAMPLE_GRID_STEPS} steps apart and replicas cannot share the s grid to 1% "
+            f"of the interval: use dt_over_tc <= {ok:.3g} (or tc_over_tau smaller in "
+            f"proportion) or sample_interval >= {need:.3g}")
+    return ds
 
 
 def _check_overlap(scene: Scene, active: list[PairContact], tc: float) -> None:
