@@ -220,6 +220,30 @@ def plot_rows(rows: list[dict[str, Any]], path: Path) -> None:
     fig.savefig(path, dpi=120)
 
 
+def table_rows(rows: list[dict[str, Any]]) -> str:
+    """The rows as the markdown table of docs/softness.md."""
+    def pct(v: float | None, sign: bool = True) -> str:
+        return "-" if v is None else (f"{100 * v:+.2f}" if sign else f"{100 * v:.2f}")
+
+    out = ["| packing, alpha, tracers | N | t_c/tau | dt/t_c | replicas (LAMMPS, EDMD) | "
+           "quantity | LAMMPS | event-driven | bias (%) | predicted (%) | "
+           "measured - predicted (%) | LAMMPS CPU s |", "|" + "---|" * 12]
+    for r in rows:
+        pr = r.get("predicted")
+        diff = None if pr is None else r["bias"] - pr
+        tr = "self" if r.get("tracers", "self") == "self" else \
+            f"impurity m0 {r['mass_ratio']:g}, sigma0 {r['size_ratio']:g}"
+        le = "" if r["lammps_err"] is None else f" ± {r['lammps_err']:.2g}"
+        ee = "" if r["edmd_err"] is None else f" ± {r['edmd_err']:.2g}"
+        be = "" if r["bias_err"] is None else f" ± {pct(r['bias_err'], False)}"
+        out.append(f"| {r['packing_fraction']:g}, {r['alpha']:g}, {tr} | {r['n']} | "
+                   f"{r['tc_over_tau']:g} | {r['dt_over_tc']:g} | {r['replicas']}, "
+                   f"{r['edmd_replicas']} | {r['quantity']} | {r['lammps']:.5g}{le} | "
+                   f"{r['edmd']:.5g}{ee} | {pct(r['bias'])}{be} | {pct(pr)} | "
+                   f"{pct(diff)}{be if diff is not None else ''} | {r['cpu_s']:.0f} |")
+    return "\n".join(out)
+
+
 def _floats(text: str, name: str) -> list[float]:
     try:
         return [float(x) for x in text.split(",") if x.strip()]
@@ -251,13 +275,18 @@ def main() -> None:
                     help="plot the rows of --rows (JSON lines of earlier --json runs) instead "
                          "of running")
     ap.add_argument("--rows", default=None, metavar="JSONL")
+    ap.add_argument("--table", action="store_true",
+                    help="print the rows of --rows as a markdown table instead of running")
     a = ap.parse_args()
-    if a.plot is not None:
+    if a.plot is not None or a.table:
         if a.rows is None:
-            print("bench_softness: --plot needs --rows JSONL", file=sys.stderr)
+            print("bench_softness: --plot and --table need --rows JSONL", file=sys.stderr)
             raise SystemExit(2)
-        plot_rows([json.loads(x) for x in Path(a.rows).read_text().splitlines() if x.strip()],
-                  Path(a.plot))
+        rows = [json.loads(x) for x in Path(a.rows).read_text().splitlines() if x.strip()]
+        if a.table:
+            print(table_rows(rows))
+        if a.plot is not None:
+            plot_rows(rows, Path(a.plot))
         return
     if a.impurity is not None:
         v = _floats(a.impurity, "--impurity")
