@@ -124,8 +124,8 @@ def bench_point(args: argparse.Namespace, tc: float, dt: float) -> list[dict[str
     for name, key in QUANTITIES:
         lv, le = _value(res_l, name, key, sc)
         ev, ee = _value(res_e, name, key, sc_e)
-        if lv is None or ev is None or not ev:
-            continue
+        if lv is None or ev is None or not ev or (name == "phi" and sc.tracers.kind == "self"):
+            continue  # phi = 1 by construction for self-diffusion
         bias = lv / ev - 1.0
         berr = None
         if le is not None and ee is not None:
@@ -282,7 +282,9 @@ def main() -> None:
         if a.rows is None:
             print("bench_softness: --plot and --table need --rows JSONL", file=sys.stderr)
             raise SystemExit(2)
-        rows = [json.loads(x) for x in Path(a.rows).read_text().splitlines() if x.strip()]
+        rows = [r for r in (json.loads(x) for x in Path(a.rows).read_text().splitlines()
+                            if x.strip())
+                if not (r["quantity"] == "phi" and r.get("tracers", "self") == "self")]
         if a.table:
             print(table_rows(rows))
         if a.plot is not None:
