@@ -49,6 +49,7 @@ class CollisionProbe:
     miss_sigma: np.ndarray  # |r_soft - r_HS(sigma)| at t_end, relative position
     miss_sigma_eff: np.ndarray  # |r_soft - r_HS(sigma')| at t_end
     duration: np.ndarray  # from touching (r = sigma) to leaving (r = sigma) again
+    momentum_transfer: np.ndarray  # -(g_out - g_in) . g_in/|g_in|: what relaxes a tracer (nu*)
 
 
 def hard_sphere_outcome(r0: np.ndarray, g: np.ndarray, d: float, e: float,
@@ -131,7 +132,7 @@ def probe_collisions(tc: float, dt_over_tc: float, alpha: float, g: float, b: fl
 def _outcomes(tc: float, dt: float, alpha: float, g: float, b: float, t_end: float,
               r0s: np.ndarray, xx: np.ndarray, vv: np.ndarray, gn: float) -> CollisionProbe:
     g_in = np.array([-g, 0.0, 0.0])
-    rest, seff, eratio, miss, miss_eff, dur = [], [], [], [], [], []
+    rest, seff, eratio, miss, miss_eff, dur, ptrans = [], [], [], [], [], [], []
     d_eff = effective_diameter(1.0, alpha, gn, tc)
     for j, r0 in enumerate(r0s):
         r = xx[2 * j + 1] - xx[2 * j]
@@ -145,6 +146,7 @@ def _outcomes(tc: float, dt: float, alpha: float, g: float, b: float, t_end: flo
         tau = (-qb - math.sqrt(qb * qb - 4 * qa * qc)) / (2 * qa)
         dur.append(t_end - tau - (r0[0] - math.sqrt(1.0 - b * b)) / g)
         eratio.append(float(np.dot(gv, gv)) / (g * g))
+        ptrans.append(-float(np.dot(gv - g_in, g_in)) / g)
         if b == 0.0:
             # r_T = s' (1 + e) + e g T - e gap - e sigma (hard sphere of diameter s')
             gap = r0[0] - 1.0
@@ -158,4 +160,5 @@ def _outcomes(tc: float, dt: float, alpha: float, g: float, b: float, t_end: flo
     return CollisionProbe(tc=tc, dt=dt, alpha=alpha, g=g, b=b, t_end=t_end,
                           restitution=np.array(rest), sigma_eff=np.array(seff),
                           energy_ratio=np.array(eratio), miss_sigma=np.array(miss),
-                          miss_sigma_eff=np.array(miss_eff), duration=np.array(dur))
+                          miss_sigma_eff=np.array(miss_eff), duration=np.array(dur),
+                          momentum_transfer=np.array(ptrans))

@@ -18,12 +18,16 @@ g t_c/sigma three things differ from hard spheres (derivation in docs/softness.m
    for e -> 1). Collision averages (Maxwellian pair, relative-velocity components of
    variance 2): <g_t^2/g_n> over the flux g_n is (d-1) sqrt(pi), over the energy
    weight g_n^3 it is (d-1) sqrt(pi)/2.
-2. **Rotating normal.** The impulse acts along the normal at mid-contact, turned by
-   g_t t_c/(2 sigma): the momentum transferred along the incoming velocity falls by
-   g_t^2 t_c/(2 sigma g_n) (relative), -(d-1) sqrt(pi) t_c/4 on average; the energy
-   is unchanged by the rotation (angular momentum is conserved, the radial speed is
-   e g_n). The effective restitution of item 1, slightly larger, adds back
-   (1-e)/(2e) times the relative loss change.
+2. **Rotating normal.** The pair leaves r = sigma along the normal turned by
+   theta = g_t t_c/sigma from the normal at touching, with radial speed e' g_n and
+   tangential speed g_t (central forces conserve the angular momentum); the momentum
+   transferred along the incoming relative velocity g, -(g_out - g_in).g/|g| (what
+   relaxes a tracer), is then [(1 + e') g_n^2 - (1 + e') g_n g_t theta]/|g| against
+   (1 + e) g_n^2/|g|: it falls by g_t^2 t_c/(sigma g_n) relative (equivalently, the
+   scattering angle is smaller by theta), -(d-1) sqrt(pi) t_c/2 on average over the
+   momentum weight g_n^3. The energy is unchanged by the rotation. The effective
+   restitution e' of item 1, slightly larger, adds back (1-e)/(2e) times the relative
+   loss change.
 3. **Pair structure.** Collisions start at r = sigma where the soft fluid's pair
    correlation is y(sigma), the cavity function: with the Barker-Henderson diameter
    d_BH = sigma - sqrt(pi T/(2 k_n)) of the spring (k_n = m_eff (pi^2 + ln^2 e)/t_c^2),
@@ -48,7 +52,7 @@ Example::
 
     >>> b = predicted_bias(3, 0.1, 0.9, 3e-2)
     >>> round(100 * b.zeta, 2), round(100 * b.D_einstein, 2)
-    (-2.3, 2.6)
+    (-2.3, 4.18)
 """
 
 from __future__ import annotations
@@ -60,7 +64,7 @@ from granlmp.theory.contact import chi, dlnchi_deta, enskog_frequency, number_de
 from granlmp.theory.hcs import nu_star, zeta_star
 
 __all__ = ["SoftnessBias", "normal_speed_ratio", "effective_diameter", "centrifugal_loss",
-           "contact_shortening", "bh_shift", "predicted_bias"]
+           "contact_shortening", "momentum_transfer_change", "bh_shift", "predicted_bias"]
 
 
 def normal_speed_ratio(k: int, T: float = 1.0, m: float = 1.0) -> float:
@@ -99,6 +103,20 @@ def contact_shortening(g_n: float, g_t: float, tc: float, e: float,
                        sigma: float = 1.0) -> float:
     """Relative change of the contact duration, -(1+e) g_t^2 t_c/(e sigma g_n (pi^2+ln^2 e))."""
     return -(1.0 + e) * g_t * g_t * tc / (e * sigma * g_n * (math.pi**2 + _ln2(e)))
+
+
+def momentum_transfer_change(g_n: float, g_t: float, tc: float, e: float,
+                             sigma: float = 1.0) -> float:
+    """Relative change of the momentum transferred along the incoming relative velocity,
+    -(g_out - g_in).g_in/|g_in|, against a hard sphere at the same (g_n, g_t) and e (item 2):
+    -g_t^2 t_c/(sigma g_n), plus (1-e)/(2e) times minus :func:`centrifugal_loss`
+    (elementwise on numpy arrays too).
+
+    >>> round(momentum_transfer_change(2 * 0.4359, 1.8, 5e-3, 0.9), 5)
+    -0.01819
+    """
+    rotation = -g_t * g_t * tc / (sigma * g_n)
+    return rotation - (1.0 - e) / (2.0 * e) * centrifugal_loss(g_n, g_t, tc, e, sigma)
 
 
 def bh_shift(tc: float, e: float = 1.0, meff: float = 0.5, T: float = 1.0) -> float:
@@ -142,8 +160,8 @@ def predicted_bias(dim: int, packing_fraction: float, alpha: float, tc_over_tau:
     # item 1 with <g_t^2/g_n> averaged over the flux (counter) and the energy weight
     d_count = contact_shortening(1.0, 1.0, tc, alpha) * (dim - 1) * sq
     d_loss = centrifugal_loss(1.0, 1.0, tc, alpha) * (dim - 1) * sq / 2.0
-    # item 2: rotating normal, plus the larger effective restitution of item 1
-    d2 = -(dim - 1) * sq * tc / 4.0 - (1.0 - alpha) / (2.0 * alpha) * d_loss
+    # item 2 (linear in g_t^2/g_n), averaged over the momentum weight g_n^3 like the loss
+    d2 = momentum_transfer_change(1.0, 1.0, tc, alpha) * (dim - 1) * sq / 2.0
     dg = -(dim * kappa - _contact_slope(dim, eta) / chi_v) * bh_shift(tc, alpha)
     d_zeta = dg + d_loss
     if alpha < 1.0:
