@@ -220,6 +220,15 @@ def plot_rows(rows: list[dict[str, Any]], path: Path) -> None:
     fig.savefig(path, dpi=120)
 
 
+def repredict(row: dict[str, Any]) -> dict[str, Any]:
+    """``row`` with ``predicted`` from the current theory (rows are cached measurements)."""
+    imp = None if row.get("tracers", "self") == "self" else (
+        row["mass_ratio"], row["size_ratio"], row["alpha0"], row["n_tracers"])
+    sc = scene_for(row["n"], row["packing_fraction"], row["alpha"], row["replicas"],
+                   row["s_max"], 0, row["tc_over_tau"], row["dt_over_tc"], imp)
+    return {**row, "predicted": predicted(scene_bias(sc), row["quantity"])}
+
+
 def table_rows(rows: list[dict[str, Any]]) -> str:
     """The rows as the markdown table of docs/softness.md."""
     def pct(v: float | None, sign: bool = True) -> str:
@@ -285,6 +294,7 @@ def main() -> None:
         rows = [r for r in (json.loads(x) for x in Path(a.rows).read_text().splitlines()
                             if x.strip())
                 if not (r["quantity"] == "phi" and r.get("tracers", "self") == "self")]
+        rows = [repredict(r) for r in rows]
         if a.table:
             print(table_rows(rows))
         if a.plot is not None:
