@@ -3,12 +3,15 @@
 The planner fixes what the physics fixes and measures what it cannot predict (the
 numbers are the defaults of :class:`PlanRules`):
 
-* N: the largest box at most 0.8 of the smaller of the HCS shear and clustering
-  instability lengths (:func:`granlmp.theory.instability_lengths`), at most 2000
-  particles and never below the validator's smallest box (:func:`particles_for`). It is
-  not lowered for a modest target: a smaller box is cheaper per replica but biases D*
-  by the box term (:func:`granlmp.theory.finite_size.finite_size_term`), which the probe
-  assesses and the predicted budget carries;
+* N: at most the cap, the largest box at most 0.8 of the smaller of the HCS shear and
+  clustering instability lengths (:func:`granlmp.theory.instability_lengths`), at most
+  2000 particles and never below the validator's smallest box (:func:`particles_for`);
+  in d = 3 the smallest box (at least the validator's and one with k_min lambda <= 0.5)
+  whose theory box term (:func:`granlmp.theory.finite_size.finite_size_term`, no
+  simulation) with its uncertainty is at most half the target, else the box with the
+  smallest term (:mod:`granlmp.workflow.plan_box`: the CPU to reach a statistical error
+  does not grow as the box shrinks, the box term decides); in d = 2 (no box term) the
+  cap. The probe runs at the chosen N and the predicted budget carries its box term;
 * ``sample_interval`` resolves the initial decay of C_vv* (at most 0.1/omega1*, Eq. 4.6),
   ``s_max`` = 40/omega1*, so that the default fit window [5/omega1*, s_max/3] is
   diffusive, doubled and quadrupled while the probed floor is not below the target (a
@@ -52,6 +55,7 @@ from granlmp.engines import ENGINES
 from granlmp.scene import MIN_BOX_DIAMETERS, Scene, SceneError
 from granlmp.theory import number_density
 from granlmp.workflow.cost_model import CostPrediction, cache_dir, cost_model
+from granlmp.workflow.plan_box import BoxChoice, box_for_target
 
 PROBE_SEED = 1_000_003
 _NICE_INTERVALS = (0.1, 0.05, 0.025, 0.02, 0.01, 0.005, 0.002, 0.001)
@@ -83,6 +87,17 @@ class PlanRules:
     #: impurities: the estimated cooling shift of the fluid at most this (half the
     #: not_dilute threshold of the error budget)
     max_cooling_shift: float = 0.0025
+    #: how N is chosen below the cap: "term" (the smallest box whose theory box term is
+    #: within box_share of the target, granlmp.workflow.plan_box) or "cap" (the cap)
+    box_rule: str = "term"
+    #: the box term (with its uncertainty) at most this fraction of the target: the
+    #: statistics and the other terms keep sqrt(1 - 0.5^2) = 87% of it in quadrature
+    box_share: float = 0.5
+    #: boxes evaluated from the smallest to the cap, geometric in the side (~10 ms each)
+    box_candidates: int = 16
+    #: the smallest box has k_min lambda at most this: beyond, the box term's Navier-Stokes
+    #: mode rates fail (measured/predicted 2.0-2.5 at k_min lambda 0.6-0.9)
+    max_kmin_lambda: float = 0.5
 
 
 RULES = PlanRules()
@@ -123,6 +138,8 @@ class Plan:
     best_reachable_error: float | None
     probe: Probe | None
     notes: list[str] = field(default_factory=list)
+    #: how N was chosen (None for a plan built without the box rule)
+    box: BoxChoice | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form; keys ``scene``, ``predicted_cpu_s``, ``predicted_rel_error``,
@@ -139,6 +156,7 @@ class Plan:
                 **{k: v for k, v in asdict(self.probe).items() if k != "budget"},
                 "budget": self.probe.budget.to_dict()},
             "notes": list(self.notes),
+            "box": None if self.box is None else asdict(self.box),
         }
 
 
@@ -203,8 +221,9 @@ def _check_args(target_error: float, engine: str) -> None:
 def base_scene(dim: int, packing_fraction: float, alpha: float, alpha0: float | None = None,
                mass_ratio: float = 1.0, size_ratio: float = 1.0,
                rules: PlanRules = RULES) -> tuple[Scene, bool, list[str]]:
-    """The planned Scene before the replica count: N, s_max, sample_interval, impurities
-    from the rules above (validated; a bad parameter raises SceneError naming it)."""
+    """The planned Scene before the replica count and the box choice: N at the cap, s_max,
+    sample_interval, impurities from the rules above (validated; a bad parameter raises
+    SceneError naming it)."""
     from granlmp.theory import omega1_star
 
     impurity = mass_ratio != 1.0 or size_ratio != 1.0 or (alpha0 is not None
@@ -230,8 +249,9 @@ def base_scene(dim: int, packing_fraction: float, alpha: float, alpha0: float | 
                              "tracers": tr}, warn=False)
     if impurity:
         scene = scene.replace(**{"tracers.count": dilute_impurity_count(scene, rules)})
-    notes.append(f"N = {n}: box {scene.box_length:.3g} sigma, at most {rules.box_fraction} "
-                 f"of the instability lengths and {rules.n_max} particles; s_max = "
+    notes.append(f"cap N = {n}: box {scene.box_length:.3g} sigma, at most "
+                 f"{rules.box_fraction} of the instability lengths and {rules.n_max} "
+                 "particles; s_max = "
                  f"{s_max:g} = {rules.s_max_omega1:g}/omega1* (omega1* = {w1:.3g}), "
                  f"sample_interval {dt:g}")
     return scene, stable, notes
@@ -379,7 +399,8 @@ def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None =
     _check_args(target_error, engine)
     scene, stable, notes = base_scene(dim, packing_fraction, alpha, alpha0, mass_ratio,
                                       size_ratio, rules)
-    scene, probe = _longest_useful(scene, engine, target_error, rules, use_cache, notes)
+    scene, probe, box = _longest_useful(scene, engine, target_error, rules, use_cache,
+                                        notes)
     floor = systematic_floor(probe, engine)
     goal = _goal(target_error, floor)
     if goal > target_error:
@@ -396,19 +417,40 @@ def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None =
     return Plan(scene=scene, engine=engine, target_error=float(target_error),
                 predicted_rel_error=float(budget.total or 0.0), error_budget=budget,
                 predicted_cpu_s=cpu, cost=cost, reachable=reachable,
-                best_reachable_error=floor if stable else None, probe=probe, notes=notes)
+                best_reachable_error=floor if stable else None, probe=probe, notes=notes,
+                box=box)
+
+
+def choose_particles(scene: Scene, target: float, rules: PlanRules = RULES) -> BoxChoice:
+    """The box of ``scene`` (at the cap N, with its s_max and sample interval) for
+    ``target``: :func:`granlmp.workflow.plan_box.box_for_target` with the rules' box
+    fields (theory only, no simulation)."""
+    return box_for_target(scene, scene.n_particles, target, rules.box_share,
+                          rules.box_candidates, rules.max_kmin_lambda, rules.box_rule)
+
+
+def with_particles(scene: Scene, n: int, rules: PlanRules = RULES) -> Scene:
+    """``scene`` with ``n`` particles (and, for impurities, the dilute count of that box)."""
+    if n == scene.n_particles:
+        return scene
+    sc = scene.replace(n_particles=n)
+    if sc.tracers.kind == "impurity":
+        sc = sc.replace(**{"tracers.count": dilute_impurity_count(sc, rules)})
+    return sc
 
 
 def _longest_useful(scene: Scene, engine: str, target: float, rules: PlanRules,
-                    use_cache: bool, notes: list[str]) -> tuple[Scene, Probe]:
+                    use_cache: bool, notes: list[str]) -> tuple[Scene, Probe, BoxChoice]:
     """The first s_max of s_max x ``s_max_factors`` whose probed floor is below the target
     (the late-minus-early drift of a short window still holds the approach of D*(s) to
-    its plateau, a longer window dilutes it), else the one with the lowest floor. A
-    candidate whose probe would hold more than ``probe_memory_bytes`` of samples is
-    skipped."""
-    best: tuple[float, Scene, Probe] | None = None
+    its plateau, a longer window dilutes it), else the one with the lowest floor; the box
+    is chosen for each s_max (the box term depends on the fit window). A candidate whose
+    probe would hold more than ``probe_memory_bytes`` of samples is skipped."""
+    best: tuple[float, Scene, Probe, BoxChoice] | None = None
     for f in rules.s_max_factors:
         sc = scene if f == 1 else scene.replace(s_max=scene.s_max * f)
+        box = choose_particles(sc, target, rules)
+        sc = with_particles(sc, box.n_particles, rules)
         mem = 2 * 8 * sc.dim * sc.n_tracers * sc.n_samples * rules.probe_replicas
         if best is not None and mem > rules.probe_memory_bytes:
             notes.append(f"s_max = {sc.s_max:g} not probed: {mem / 1e9:.1f} GB of samples")
@@ -416,12 +458,14 @@ def _longest_useful(scene: Scene, engine: str, target: float, rules: PlanRules,
         probe = run_probe(sc, engine, rules.probe_replicas, use_cache)
         floor = systematic_floor(probe, engine)
         if best is None or floor < best[0]:
-            best = (floor, sc, probe)
+            best = (floor, sc, probe, box)
         if floor < target:
             break
-        notes.append(f"s_max = {sc.s_max:g}: floor {floor:.3g} ({_floor_terms(probe)})")
+        notes.append(f"s_max = {sc.s_max:g}, N = {sc.n_particles}: floor {floor:.3g} "
+                     f"({_floor_terms(probe)})")
     assert best is not None
-    return best[1], best[2]
+    notes.append(best[3].note())
+    return best[1], best[2], best[3]
 
 
 def _floor_terms(probe: Probe) -> str:
@@ -465,6 +509,7 @@ def format_plan(p: Plan) -> str:
              f"  n_particles {sc.n_particles}, n_replicas {sc.n_replicas}, s_max {sc.s_max:g}, "
              f"sample_interval {sc.sample_interval:g}, s_equilibrate {sc.s_equilibrate:g}"
              + (f", impurities {sc.n_impurities}" if sc.n_impurities else ""),
+             *([f"  box: {p.box.note()}"] if p.box is not None else []),
              f"  predicted error {f(p.predicted_rel_error)}: " + ", ".join(
                  f"{k} {f(getattr(b, k))}" for k in
                  ("statistical", "fit_window", "finite_size", "concentration", "softness"))
@@ -474,5 +519,6 @@ def format_plan(p: Plan) -> str:
     for e, c in p.cost.items():
         lines.append(f"  predicted CPU {e}: {c.total_s:.3g} s (engine {c.engine_s:.3g} s, "
                      f"analysis {c.analysis_s:.3g} s)")
-    lines += [f"  note: {n}" for n in p.notes]
+    box_note = None if p.box is None else p.box.note()
+    lines += [f"  note: {n}" for n in p.notes if n != box_note]  # the box line says it
     return "\n".join(lines)
