@@ -14,8 +14,14 @@ from granlmp.analysis.budget import ErrorBudget
 from granlmp.theory.finite_size import finite_size_term
 from granlmp.workflow import plan as plan_mod
 from granlmp.workflow.plan import PlanRules, base_scene, choose_particles, format_plan
-from granlmp.workflow.plan_box import (box_candidates, box_for_target, choose_box,
-                                       mean_free_path, smallest_box, theory_terms)
+from granlmp.workflow.plan_box import (
+    box_candidates,
+    box_for_target,
+    choose_box,
+    mean_free_path,
+    smallest_box,
+    theory_terms,
+)
 
 
 def test_choose_box_takes_the_smallest_box_within_the_share_of_the_target():

@@ -38,7 +38,7 @@ Example
 -------
 >>> p = plan(3, 0.1, 0.9, target_error=0.03)                 # doctest: +SKIP
 >>> p.scene.n_particles, p.scene.n_replicas, round(p.predicted_rel_error, 3)  # doctest: +SKIP
-(2000, 8, 0.012)
+(281, 8, 0.016)
 """
 
 from __future__ import annotations
