@@ -184,3 +184,18 @@ def test_choose_particles_uses_the_rules():
     wide = choose_particles(sc, 0.01, PlanRules(box_share=0.9))
     narrow = choose_particles(sc, 0.01, PlanRules(box_share=0.3))
     assert narrow.n_particles > wide.n_particles
+
+
+def test_impurity_box_shrinks_from_a_cap_with_many_impurities():
+    sc = _template(3, 0.1, 1.0).replace(**{"tracers.kind": "impurity",
+                                           "tracers.mass_ratio": 1.5})
+    sc = sc.replace(**{"tracers.count": plan_mod.dilute_impurity_count(sc)})
+    assert sc.n_impurities > 30          # more than a 300-particle box may hold
+    small = plan_mod.with_particles(sc, 300)
+    assert small.n_particles == 300
+    assert small.n_impurities == plan_mod.dilute_impurity_count(small) < sc.n_impurities
+
+
+def test_unknown_box_rule_is_refused():
+    with pytest.raises(ValueError, match="box_rule"):
+        choose_particles(_template(3, 0.1, 1.0), 0.01, PlanRules(box_rule="smallest"))

@@ -433,10 +433,10 @@ def with_particles(scene: Scene, n: int, rules: PlanRules = RULES) -> Scene:
     """``scene`` with ``n`` particles (and, for impurities, the dilute count of that box)."""
     if n == scene.n_particles:
         return scene
-    sc = scene.replace(n_particles=n)
-    if sc.tracers.kind == "impurity":
-        sc = sc.replace(**{"tracers.count": dilute_impurity_count(sc, rules)})
-    return sc
+    if scene.tracers.kind != "impurity":
+        return scene.replace(n_particles=n)
+    sc = scene.replace(n_particles=n, **{"tracers.count": 1})  # valid in any box
+    return sc.replace(**{"tracers.count": dilute_impurity_count(sc, rules)})
 
 
 def _longest_useful(scene: Scene, engine: str, target: float, rules: PlanRules,

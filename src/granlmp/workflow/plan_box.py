@@ -174,6 +174,8 @@ def box_for_target(template: Any, n_cap: int, target: float, box_share: float = 
     ``n_cap`` with the theory terms of ``template`` (a Scene: state, s_max, sample
     interval). d = 2 has no box term: the cap, rule ``"no_term"``; ``rule = "cap"``
     keeps the cap and reports its term."""
+    if rule not in ("term", "cap"):
+        raise ValueError(f"box_rule: must be 'term' or 'cap', got {rule!r}")
     if template.dim != 3:
         return choose_box([n_cap], [None], target, box_share)
     if rule == "cap":
