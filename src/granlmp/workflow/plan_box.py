@@ -15,8 +15,12 @@ replicas is sigma_1 ~ c/sqrt(N) (measured, docs/error-budget.md), so B replicas 
 statistical error t_B c/sqrt(N B) and the CPU to reach a given statistical error,
 B x (c0 + c1 N), is N-independent except for the per-replica constant c0 and the
 ``min_replicas`` floor: where the floor binds (a modest target), a smaller box is
-proportionally cheaper, elsewhere it costs the same. A smaller box is therefore never
-dearer by more than the per-replica constant, and the box term decides.
+proportionally cheaper, elsewhere it costs the same (48-replica probes at packing 0.1,
+alpha = 1: sigma_1 sqrt(N) = 0.61 ± 0.06 at N = 365, 0.65 ± 0.07 at N = 2000). A smaller
+box is therefore never dearer by more than the per-replica constant, and the box term
+decides. For impurities the same holds roughly, as the dilute count grows with N. The
+smallest box also has k_min lambda <= 0.5: beyond, the measured box series depart from the
+theory by factors 1.5-2.5, and the rule would rest on the theory where it is least reliable.
 
 Example
 -------
