@@ -218,6 +218,21 @@ def _pairs(scene: Scene, m0: float, s0: float, tc: float, dt: float) -> list[Pai
         raise LammpsSettingsError("lammps.dt_over_tc", str(exc)) from None
 
 
+def largest_dt_over_tc(scene: Scene) -> float:
+    """The largest ``lammps.dt_over_tc`` whose steps keep the Scene's samples
+    ``SAMPLE_GRID_STEPS`` steps apart at its tc_over_tau (a step advances s by
+    sqrt(2) dt/l at T0, Eq. 2.22; dt = dt_over_tc tc_over_tau tau).
+
+    >>> sc = Scene(dim=3, n_particles=500, alpha=0.9, packing_fraction=0.1,
+    ...            sample_interval=0.025).validate()
+    >>> 0.1 < largest_dt_over_tc(sc.replace(**{"lammps.tc_over_tau": 1e-2})) < 0.2
+    True
+    """
+    tau = 1.0 / enskog_frequency(scene.dim, scene.packing_fraction)
+    step_per_unit = math.sqrt(2.0) * float(scene.lammps.tc_over_tau) * tau * scene.number_density
+    return scene.sample_interval / (SAMPLE_GRID_STEPS * step_per_unit)
+
+
 def _check_sample_grid(ds: Design) -> Design:
     """``ds``, or LammpsSettingsError when its step is too coarse for the sample grid: each
     sample lands within half a step of its s, so replicas differ by up to one step, and the
@@ -227,7 +242,7 @@ def _check_sample_grid(ds: Design) -> Design:
     step_s = ds.ds_per_step0
     need = SAMPLE_GRID_STEPS * step_s
     if scene.sample_interval < need:
-        ok = float(scene.lammps.dt_over_tc) * scene.sample_interval / need
+        ok = largest_dt_over_tc(scene)
         raise LammpsSettingsError(
             "lammps.dt_over_tc", f"a step advances s by {step_s:.3g}, so samples every "
             f"sample_interval = {scene.sample_interval:g} are fewer than "

@@ -254,7 +254,23 @@ def base_scene(dim: int, packing_fraction: float, alpha: float, alpha0: float | 
                  "particles; s_max = "
                  f"{s_max:g} = {rules.s_max_omega1:g}/omega1* (omega1* = {w1:.3g}), "
                  f"sample_interval {dt:g}")
-    return scene, stable, notes
+    return lammps_step_for_grid(scene, notes), stable, notes
+
+
+def lammps_step_for_grid(scene: Scene, notes: list[str]) -> Scene:
+    """``scene`` with ``lammps.dt_over_tc`` lowered (to two significant digits) where the
+    default step is too coarse for the planned sample interval
+    (:func:`granlmp.lammps.inputs.largest_dt_over_tc`); the event-driven engine ignores it."""
+    from granlmp.lammps.inputs import largest_dt_over_tc
+
+    top = largest_dt_over_tc(scene)
+    if top >= scene.lammps.dt_over_tc:
+        return scene
+    unit = 10.0 ** (math.floor(math.log10(top)) - 1)
+    dt_tc = math.floor(top / unit) * unit
+    notes.append(f"lammps.dt_over_tc = {dt_tc:.2g} (default {scene.lammps.dt_over_tc:g}): "
+                 f"samples every {scene.sample_interval:g} need 100 steps between them")
+    return scene.replace(**{"lammps.dt_over_tc": dt_tc})
 
 
 # ------------------------------------------------------------------------ probe
