@@ -33,11 +33,11 @@ __all__ = ["Estimate", "HardSphereLimit", "richardson", "corrected", "softness_t
            "scene_bias", "limit_rows",
            "hard_sphere_limit", "REL_UNCERTAINTY", "QUANTITIES"]
 
-#: One-sigma relative uncertainty of the predicted bias b per SoftnessBias attribute, from the
-#: measured table (docs/softness.md): zeta* and the collision count agree with the formula
-#: to 2 +- 10 % and 10 +- 5 % at t_c/tau = 3e-2 (the structure term dominates both); D*
-#: to 40 +- 23 % there (+3.65 +- 0.59 % measured, +2.60 % predicted).
-REL_UNCERTAINTY = {"zeta": 0.15, "collisions_per_s": 0.15, "D_einstein": 0.5, "phi": 0.15}
+#: One-sigma relative uncertainty of the predicted bias b per SoftnessBias attribute: the
+#: spread of (measured - predicted)/predicted over the matched self-diffusion points of
+#: docs/softness.md (maximum likelihood with each point's error, rounded up: 0.18, 0.13,
+#: 0.29 for zeta*, the collision count, D*); phi (impurities) has no derived bias.
+REL_UNCERTAINTY = {"zeta": 0.2, "collisions_per_s": 0.15, "D_einstein": 0.3, "phi": 0.2}
 #: result key -> attribute of SoftnessBias; phi is the impurity temperature ratio (Eq. 3.15)
 QUANTITIES = {"D_einstein": "D_einstein", "zeta_measured": "zeta", "phi_measured": "phi"}
 
