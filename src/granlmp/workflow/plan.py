@@ -299,18 +299,23 @@ def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_
               use_cache: bool = True) -> Probe:
     """``n_replicas`` event-driven replicas of ``scene`` (seed PROBE_SEED), analysed as the
     planned run will be; cached by Scene and code version in the planner's cache. The
-    replicas serve every engine; for LAMMPS the budget gains the soft-sphere bias at the
-    Scene's settings (:func:`granlmp.workflow.hard_sphere_limit.softness_term`)."""
+    replicas serve every engine; for LAMMPS the budget gains the error of the hard-sphere
+    correction at the Scene's settings
+    (:func:`granlmp.workflow.hard_sphere_limit.softness_term`): the plan is for the
+    corrected value that LAMMPS results carry in ``hard_sphere_limit``."""
     from dataclasses import replace
 
-    from granlmp.workflow.summary import softness_bias
+    from granlmp.workflow.hard_sphere_limit import softness_term
 
     probe = _event_driven_probe(scene, n_replicas, use_cache)
     if engine != "lammps":
         return probe
-    soft = softness_bias(scene, engine)
-    notes = {**probe.budget.notes, "softness": "not assessed" if soft is None else
-             "leading-order soft-sphere bias of the raw value at the Scene's settings"}
+    term = softness_term(scene)
+    # the plan is for the number to quote, the hard-sphere estimate: its error remains
+    soft = None if term is None else term[1]
+    notes = {**probe.budget.notes, "softness": "not assessed" if term is None else
+             f"error of the hard-sphere correction (results' hard_sphere_limit); the raw "
+             f"value is off by {term[0]:+.2%} at the Scene's settings"}
     return replace(probe, budget=replace(probe.budget, softness=soft, notes=notes))
 
 

@@ -136,4 +136,8 @@ def summarize(trajectories: list[Trajectory], engine: str,
         flags += [f for f in (b.flags if b else ()) if f not in flags]
     out["flags"] = flags
     out["zeta_reference"] = None if zeta_reference is None else list(zeta_reference)
+    if engine == "lammps":  # the leading-order hard-sphere estimate costs nothing to attach
+        from granlmp.workflow.hard_sphere_limit import hard_sphere_limit
+
+        out["hard_sphere_limit"] = finite_tree(hard_sphere_limit(scene, out).to_dict())
     return out
