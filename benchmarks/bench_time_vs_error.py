@@ -17,7 +17,7 @@ Every row has ``default``: true when the engine ran at its default settings (the
 driven rows always: they differ only in length). ``--defaults-only`` runs only the
 reference scene at each engine's default, with --replicas replicas (default 8) so that
 the error bars come from the spread between replicas, and beside them the LAMMPS setting
-PROPOSED_LAMMPS (``proposed``: true) with the same replicas, for a like-for-like cost.
+COMPARED_LAMMPS (``compared``: true) with the same replicas, for a like-for-like cost.
 
 Results are cached under --out (default runs/bench_time_vs_error), so a rerun only
 fills in what is missing.
@@ -33,9 +33,9 @@ from pathlib import Path
 from granlmp.scene import Scene
 from granlmp.workflow.run import run_scene
 
-#: Cheaper LAMMPS setting (tc_over_tau, dt_over_tc) measured against the default with
-#: --defaults-only (docs/softness.md: its bias after the leading-order correction).
-PROPOSED_LAMMPS = (1e-2, 0.1)
+#: LAMMPS setting (tc_over_tau, dt_over_tc) measured beside the default with --defaults-only:
+#: 6.7x the steps of the default, for the cost ratio per 1% on D* (docs/softness.md).
+COMPARED_LAMMPS = (3e-3, 0.05)
 
 REFERENCE = {"dim": 3, "n_particles": 500, "packing_fraction": 0.1, "alpha": 0.9,
              "s_equilibrate": 3.0, "s_max": 10.0, "sample_interval": 0.05, "seed": 7}
@@ -85,21 +85,21 @@ def lammps_default(base: dict) -> tuple[float, float]:
 
 def bench_defaults(base: dict, out: Path, replicas: int) -> list[dict]:
     """Each engine at its default on ``base`` with ``replicas`` replicas (replica-based
-    error bars), and LAMMPS at PROPOSED_LAMMPS beside it."""
+    error bars), and LAMMPS at COMPARED_LAMMPS beside it."""
     base = {**base, "n_replicas": replicas}
     sc = Scene.from_dict(base, warn=False)
     ref = run_scene(sc, "edmd", out / "defaults" / f"edmd_r{replicas}", progress=False,
                     plots=False)
     rows = [_row("reference", "edmd", {"s_max": sc.s_max}, ref, None)]
     default = lammps_default(base)
-    settings = [default] + ([PROPOSED_LAMMPS] if PROPOSED_LAMMPS != default else [])
+    settings = [default] + ([COMPARED_LAMMPS] if COMPARED_LAMMPS != default else [])
     for tc, dt in settings:
         sl = Scene.from_dict({**base, "lammps": {"tc_over_tau": tc, "dt_over_tc": dt}},
                              warn=False)
         res = run_scene(sl, "lammps", out / "defaults" / f"lammps_tc{tc:g}_dt{dt:g}_r{replicas}",
                         progress=False, plots=False)
         row = _row("reference", "lammps", {"tc_over_tau": tc, "dt_over_tc": dt}, res, ref)
-        row["proposed"] = (tc, dt) == PROPOSED_LAMMPS
+        row["compared"] = (tc, dt) == COMPARED_LAMMPS
         _add_corrected(row, sl, res, ref)
         rows.append(row)
     return rows
@@ -191,7 +191,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true")
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--defaults-only", action="store_true",
-                    help="only each engine's default (and PROPOSED_LAMMPS) on the reference")
+                    help="only each engine's default (and COMPARED_LAMMPS) on the reference")
     ap.add_argument("--replicas", type=int, default=8, help="with --defaults-only")
     a = ap.parse_args()
     out = Path(a.out)

@@ -392,4 +392,4 @@ def test_discrete_contact_duration(make_scene):
     assert 0.97 < d_coarse < 0.99
     ds = design(make_scene(SOFT, alpha=0.5))
     assert ds.pairs[0].tc_discrete == pytest.approx(
-        ds.tc * np.mean(verlet_collision(ds.pairs[0].e_lammps, 0.05)[1]))
+        ds.tc * np.mean(verlet_collision(ds.pairs[0].e_lammps, ds.scene.lammps.dt_over_tc)[1]))

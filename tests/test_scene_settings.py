@@ -46,7 +46,7 @@ def test_boundaries_are_accepted_and_settings_read_as_attributes():
                 for v in (spec.lo, spec.hi):
                     assert getattr(cls.from_table({f.name: kind(v)}), f.name) == v
     sc = make(lammps={"tc_over_tau": 1e-3}, edmd={"tc_model": 0.0})
-    assert sc.lammps.tc_over_tau == 1e-3 and sc.lammps.dt_over_tc == 0.05
+    assert sc.lammps.tc_over_tau == 1e-3 and sc.lammps.dt_over_tc == 0.1
     assert sc.edmd.tc_model == 0.0 and sc.edmd.melt_collisions == 5.0
     assert not hasattr(sc, "lammps_setting") and not hasattr(sc, "edmd_setting")
     with pytest.raises(SceneError, match="lammps.tc_over_tau"):
@@ -83,7 +83,7 @@ def test_validate_changes_nothing():
 
 
 def test_key_holds_only_settings_that_differ_from_defaults():
-    assert make(lammps={"tc_over_tau": 3e-3, "keep_files": False}).key() == make().key()
+    assert make(lammps={"tc_over_tau": 1e-2, "keep_files": False}).key() == make().key()
     assert "lammps" not in make().to_dict()
     d = make(lammps={"tc_over_tau": 1e-3}, edmd={"tc_model": 0.0}).to_dict()
     assert d["lammps"] == {"tc_over_tau": 1e-3} and d["edmd"] == {"tc_model": 0.0}

@@ -35,7 +35,7 @@ from typing import TYPE_CHECKING, Any
 from granlmp.scene import Scene, SceneError, SceneWarning, Tracers
 from granlmp.trajectory import Trajectory
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 if TYPE_CHECKING:  # what the lazy names below resolve to, for type checkers and IDEs
     from granlmp.analysis.diffusion import DiffusionAnalysis, Results

@@ -10,7 +10,7 @@ Example::
     >>> from granlmp.settings import LammpsSettings
     >>> st = LammpsSettings.from_table({"tc_over_tau": 1e-3})
     >>> st.tc_over_tau, st.dt_over_tc
-    (0.001, 0.05)
+    (0.001, 0.1)
     >>> st.to_table()          # only what differs from the defaults (the Scene key)
     {'tc_over_tau': 0.001}
 """
@@ -181,15 +181,15 @@ class LammpsSettings(EngineSettings):
 
     TABLE: ClassVar[str] = "lammps"
 
-    # Measured (benchmarks/bench_lammps.py, 4 seeds, N = 1000): the cooling rate relative to
-    # the event-driven engine is -0.5% at 1e-3, -1% at 3e-3, -2% at 1e-2, and D* differs by
-    # less than its 3% error at all three (benchmarks/bench_time_vs_error.py); 3e-3 is the
-    # cheapest within 1%, at a third of the cost of 1e-3.
+    # The cheapest setting whose bias after the leading-order correction (results'
+    # hard_sphere_limit) is within 0.5% on D* and zeta* at the states of the matched table
+    # (docs/softness.md); 4x less CPU per 1% on D* than (3e-3, 0.05). Raw, uncorrected
+    # values are about +1.4% (D*) and -0.8% (zeta*) off hard spheres here.
     tc_over_tau: float = setting(
-        3.0e-3, "contact time t_c of the Hookean spring (the softness error)",
+        1.0e-2, "contact time t_c of the Hookean spring (the softness error)",
         "mean free times at T0", 1e-6, 0.1)
     dt_over_tc: float = setting(
-        0.05, "time step (integration error, first order in dt/t_c)", "contact times",
+        0.1, "time step (integration error, first order in dt/t_c)", "contact times",
         1e-4, 0.2)
     overlap_max: float = setting(
         0.05, "stop the run when an overlap exceeds this (also checked before the run)",
