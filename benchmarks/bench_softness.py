@@ -294,7 +294,9 @@ def main() -> None:
         rows = [r for r in (json.loads(x) for x in Path(a.rows).read_text().splitlines()
                             if x.strip())
                 if not (r["quantity"] == "phi" and r.get("tracers", "self") == "self")]
-        rows = [repredict(r) for r in rows]
+        rows = sorted((repredict(r) for r in rows), key=lambda r: (
+            r.get("tracers", "self") != "self", r["packing_fraction"], -r["alpha"], r["n"],
+            -r["tc_over_tau"], r["dt_over_tc"]))
         if a.table:
             print(table_rows(rows))
         if a.plot is not None:
