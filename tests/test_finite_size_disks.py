@@ -7,9 +7,10 @@ import math
 
 import numpy as np
 import pytest
+from lattice_sums import direct_difference
 
 from granlmp.scene import Scene
-from granlmp.theory.finite_size import box_difference, box_mode_sum, hydro, window_weights
+from granlmp.theory.finite_size import box_difference, box_mode_sum, hydro
 
 PHI = 0.35
 
@@ -49,25 +50,7 @@ def test_static_mode_sum_matches_the_direct_lattice_sum() -> None:
 
 
 def _direct_difference(h, L1: float, L2: float, win_s, ds_s: float, eps: float) -> float:
-    """D*(L1) - D*(L2) from a brute-force sum over every wavevector of both square boxes,
-    with the fit window's weights and a Gaussian regulator exp(-eps k^2)."""
-    win = (win_s[0] * h.s_unit, win_s[1] * h.s_unit)
-    tot = []
-    for L in (L1, L2):
-        k0 = 2 * math.pi / L
-        M = int(math.ceil(math.sqrt(36.0 / eps) / k0))
-        r = np.arange(-M, M + 1, dtype=float)
-        nx, ny = np.meshgrid(r, r, indexing="ij")
-        m = nx**2 + ny**2
-        ok = m > 0
-        k2 = m[ok] * k0**2
-        kp2 = h.k_perp**2
-        u, inv = np.unique(k2, return_inverse=True)
-        wgt = window_weights(h.nu * (u - kp2) + h.D * u, win, ds_s * h.s_unit)[inv]
-        F = (1 - nx[ok] ** 2 / m[ok]) * k2 / (k2 - kp2) * wgt / (
-            h.nu * (k2 - kp2) + h.D * k2) * np.exp(-eps * k2)
-        tot.append(F.sum() / L**2)
-    return h.to_star((tot[0] - tot[1]) / h.n)
+    return direct_difference(h, 2, L1, L2, win_s, ds_s, eps)
 
 
 @pytest.mark.parametrize("alpha", [1.0, 0.9])
