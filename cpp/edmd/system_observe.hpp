@@ -7,8 +7,11 @@ namespace edmd {
 
 template <int D>
 inline double System<D>::fluid_v2_sum() const {
+  // By species, not by slot: sort_by_cell reorders storage, so after it the first
+  // n_fluid_ slots hold impurities too (the species is the counter's low bit).
   double e = 0;
-  for (int i = 0; i < n_fluid_; ++i) {
+  for (int i = 0; i < n_; ++i) {
+    if (has_impurities_ && (hot[i].counter & 1u) != 0u) continue;
     double v2 = 0;
     for (int k = 0; k < D; ++k) v2 += hot[i].v[k] * hot[i].v[k];
     e += v2;
