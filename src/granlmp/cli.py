@@ -237,9 +237,10 @@ def cmd_lammps(a: argparse.Namespace) -> int:
 def _add_hard_sphere_limit(p: argparse.ArgumentParser) -> None:
     p.add_argument("--hard-sphere-limit", nargs="?", const="correction", default=None,
                    choices=("correction", "richardson"),
-                   help="LAMMPS: also the t_c -> 0 estimates of D*, zeta*, phi with errors: "
-                   "'correction' (default, leading-order bias removed) or 'richardson' "
-                   "(a second run at 3x tc_over_tau, extrapolated)")
+                   help="LAMMPS: print the t_c -> 0 estimates of D*, zeta*, phi with errors: "
+                   "'correction' (default, leading-order bias removed; results.json carries "
+                   "it for every LAMMPS run) or 'richardson' (a second run at 3x "
+                   "tc_over_tau, extrapolated; replaces it)")
 
 
 def build_parser() -> argparse.ArgumentParser:
