@@ -258,9 +258,9 @@ def test_bad_settings_fail_early(make_scene):
                       tracers=dict(kind="impurity", count=100, size_ratio=1.5)))
     with pytest.raises(LammpsSettingsError, match="replica"):
         design(make_scene(SOFT), replica=-1)
-    # 1e-2 x 0.1 of a mean free time per step: s advances 1.5e-4, samples need 100 steps
-    with pytest.raises(LammpsSettingsError, match=r"lammps.dt_over_tc.*100 steps"):
-        design(make_scene(SOFT, sample_interval=0.01,
+    # 1e-2 x 0.1 of a mean free time per step: s advances 1.5e-4, samples need 120 steps
+    with pytest.raises(LammpsSettingsError, match=r"lammps.dt_over_tc.*120 steps"):
+        design(make_scene(SOFT, sample_interval=0.015,
                           lammps={"tc_over_tau": 1e-2, "dt_over_tc": 0.1}))
     design(make_scene(SOFT, sample_interval=0.02, lammps={"tc_over_tau": 1e-2, "dt_over_tc": 0.1}))
 

@@ -180,18 +180,19 @@ def _small(tc: float, replicas: int, s_max: float = 4.0, n: int = 400) -> Scene:
 def test_corrected_lammps_zeta_matches_event_driven(tmp_path):
     """At a soft t_c/tau = 3e-2 the raw LAMMPS zeta* is biased by several of its errors;
     the leading-order correction brings it within 3 combined errors of the event-driven
-    value (matched Scene: same N, box, replicas, window)."""
+    value (matched Scene: same N, box, window). The raw bias, about -2 % (docs/softness.md),
+    is 4-5 combined errors with 16 LAMMPS replicas (0.35 % each): asserted at 2."""
     from granlmp.workflow.run import run_scene
 
-    sc = _small(3e-2, 4, s_max=10.0, n=1000)
+    sc = _small(3e-2, 16, s_max=10.0, n=1000)
     res_l = run_scene(sc, "lammps", tmp_path / "l", progress=False, plots=False)
-    res_e = run_scene(sc.replace(n_replicas=16), "edmd", tmp_path / "e", progress=False,
+    res_e = run_scene(sc.replace(n_replicas=32), "edmd", tmp_path / "e", progress=False,
                       plots=False)
     h = hard_sphere_limit(sc, res_l)
     zl, el = res_l["zeta_measured"], res_l["zeta_measured_err"]
     ze, ee = res_e["zeta_measured"], res_e["zeta_measured_err"]
     zc = h.limit["zeta_measured"]
-    assert abs(zl - ze) > 3 * math.hypot(el, ee)  # the raw bias is resolved
+    assert abs(zl - ze) > 2 * math.hypot(el, ee)  # the raw bias is resolved
     assert abs(zc.value - ze) < 3 * math.hypot(zc.err, ee)
 
 

@@ -45,9 +45,11 @@ __all__ = ["Design", "design", "render_input", "write_input", "template_path",
 
 TEMPLATE_NAME = "hcs.lmp.in"
 SETUP_END_MARKER = "# ==== END OF SETUP ===="
-#: Samples at least this many steps apart: replicas then share the s grid to 1% of the
-#: interval (each lands within half a step; DiffusionAnalysis' tolerance).
-SAMPLE_GRID_STEPS = 100
+#: Samples at least this many steps apart, so that replicas share the s grid to 1% of the
+#: interval (DiffusionAnalysis' tolerance): each sample lands within half a step of its s,
+#: so replicas differ by one step at most; 120 leaves 20% for T above T0 (a longer step
+#: in s; T swings by up to 9% in a box of 60 spheres).
+SAMPLE_GRID_STEPS = 120
 #: Approach speed used to check the stiffness: this many sqrt(2 T0/m_eff).
 OVERLAP_CHECK_SPEEDS = 3.0
 #: Random insertion (create_atoms random ... overlap) up to these packing fractions,

@@ -56,6 +56,9 @@ PIECE_WALL_S = 1.0
 PIECE_FIRST_STEPS = 500
 PIECE_MIN_STEPS = 50
 MONITOR_FIXES = ("avgv", "avgc", "fext")
+#: Landing on a sample: chunks longer than LANDING_EXACT_STEPS go this fraction of the way
+LANDING_SHORT = 0.9
+LANDING_EXACT_STEPS = 4
 #: Test hook, called on every rank after each checkpoint with its reason and the deferred
 #: signals (a test child blocks here until its interrupt has arrived).
 _checkpoint_hook: Callable[[str, DeferredSignals], None] | None = None
@@ -269,14 +272,20 @@ class Runner:
                 self.save("wall")
 
     def _advance_to(self, target: float) -> None:
-        """Run until s reaches ``target`` (chunk length predicted from T, corrected)."""
+        """Run until s is within half a step of ``target``.
+
+        The rate predicted from the current T errs over a long chunk (in a small box T
+        swings by several per cent as contacts store and return energy), and an overshoot
+        cannot be undone: long chunks stop LANDING_SHORT of the way, the last
+        LANDING_EXACT_STEPS are counted exactly.
+        """
         self._run_pending()  # a chunk interrupted before the checkpoint
-        for _ in range(8):
+        for _ in range(16):
             rate = math.sqrt(2.0 * self.state.T) * self.ds.dt / self.ds.ell  # ds per step
-            rem = target - self.s_now()
-            n = int(round(rem / rate))
-            if n <= 0:
+            steps = (target - self.s_now()) / rate
+            if steps < 0.5:
                 return
+            n = round(steps) if steps <= LANDING_EXACT_STEPS else int(steps * LANDING_SHORT)
             self.state.pending = n
             self._run_pending()
 
@@ -367,6 +376,11 @@ class Runner:
         """Advance to the next sample or rescale event, handle it, then poll/checkpoint."""
         st = self.state
         s_target, is_sample = self.events[st.event]
+        if not is_sample and st.event + 1 < len(self.events):
+            nxt, nxt_is_sample = self.events[st.event + 1]
+            rate = math.sqrt(2.0 * st.T) * self.ds.dt / self.ds.ell
+            if nxt_is_sample and nxt - s_target < rate:
+                s_target = nxt  # rescale on the sample's step: the sample keeps its half step
         self._advance_to(s_target)
         if is_sample:
             if st.s_zero is None:
