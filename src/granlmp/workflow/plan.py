@@ -261,7 +261,7 @@ def lammps_step_for_grid(scene: Scene, notes: list[str]) -> Scene:
     """``scene`` with ``lammps.dt_over_tc`` lowered (to two significant digits) where the
     default step is too coarse for the planned sample interval
     (:func:`granlmp.lammps.inputs.largest_dt_over_tc`); the event-driven engine ignores it."""
-    from granlmp.lammps.inputs import largest_dt_over_tc
+    from granlmp.lammps.inputs import SAMPLE_GRID_STEPS, largest_dt_over_tc
 
     top = largest_dt_over_tc(scene)
     if top >= scene.lammps.dt_over_tc:
@@ -269,7 +269,8 @@ def lammps_step_for_grid(scene: Scene, notes: list[str]) -> Scene:
     unit = 10.0 ** (math.floor(math.log10(top)) - 1)
     dt_tc = math.floor(top / unit) * unit
     notes.append(f"lammps.dt_over_tc = {dt_tc:.2g} (default {scene.lammps.dt_over_tc:g}): "
-                 f"samples every {scene.sample_interval:g} need 100 steps between them")
+                 f"samples every {scene.sample_interval:g} need {SAMPLE_GRID_STEPS} steps "
+                 "between them")
     return scene.replace(**{"lammps.dt_over_tc": dt_tc})
 
 
