@@ -63,13 +63,13 @@ def plan_demo(quick: bool, engines: list[str]) -> tuple[float, list[Plan]]:
     return target, plans
 
 
-def _point(p: Plan, quick: bool) -> dict[str, Any]:
+def _point(p: Plan) -> dict[str, Any]:
     sc = p.scene
     pt = {"packing_fraction": sc.packing_fraction, "alpha": sc.alpha,
           "n_particles": sc.n_particles, "n_replicas": sc.n_replicas, "s_max": sc.s_max,
           "sample_interval": sc.sample_interval, "s_equilibrate": sc.s_equilibrate}
-    if quick:  # a softer LAMMPS contact: the smoke test needs no 1% softness bias
-        pt["lammps.tc_over_tau"] = 5e-3
+    # the plan's LAMMPS settings (a step lowered for a fine sample grid)
+    pt.update({f"lammps.{k}": v for k, v in sc.lammps.to_table().items()})
     return pt
 
 
@@ -80,7 +80,7 @@ def run_demo(out: Path, quick: bool = False, engines: list[str] | None = None,
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     target, plans = plan_demo(quick, engines)
-    points = [_point(p, quick) for p in plans]
+    points = [_point(p) for p in plans]
     base = {k: v for k, v in points[0].items() if "." not in k}
     sweep = {"engines": engines, "base": {"dim": 3, **base}, "points": points}
     spec_path = out / "demo_sweep.toml"
