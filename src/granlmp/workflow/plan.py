@@ -267,7 +267,7 @@ def lammps_step_for_grid(scene: Scene, notes: list[str]) -> Scene:
     if top >= scene.lammps.dt_over_tc:
         return scene
     unit = 10.0 ** (math.floor(math.log10(top)) - 1)
-    dt_tc = math.floor(top / unit) * unit
+    dt_tc = float(f"{math.floor(top / unit) * unit:.2g}")  # 0.086, not 0.08600000000000001
     notes.append(f"lammps.dt_over_tc = {dt_tc:.2g} (default {scene.lammps.dt_over_tc:g}): "
                  f"samples every {scene.sample_interval:g} need {SAMPLE_GRID_STEPS} steps "
                  "between them")
