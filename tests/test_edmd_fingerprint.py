@@ -63,14 +63,16 @@ SCENES = {
                                                  60_000, 3.0, True, False, 4),
 }
 
-# Recorded from the engine before the split of the C++ core (see the module docstring).
+# Recorded from the engine before the split of the C++ core (see the module docstring);
+# the two impurity scenes re-recorded when the fluid temperature (and so the s clock and
+# the rescaling) began to sum the fluid species rather than the first n_fluid slots.
 EXPECTED = {
     "3d_free_tc":
         "c23d363035523f3961660857518004a849d83d81de2473d3dab24cc268794f22",
     "3d_impurities_rescaled_tc":
-        "445a593db5768fa2143368ca42cc0dfdc6453a462909f395b2c48b309179352a",
+        "d628992ca3b2a2a06f329fab48c7d6e0abb3f42588635a15ab3052d1f7722d3c",
     "2d_impurities_free_tc":
-        "a7031654391874b964d021116e66e7b6d4f307e4a3774bf31e7aed7b32deea8c",
+        "b540b0c409930400866d8ce2442e299350fccd22ef8a2099d9ee1119b45079d2",
     "2d_rescaled_tc_roundtrip":
         "6a256a4347ba564b1a492d7b81aa0e5012aef16dc4fbbda0b30749bfc7984a7f",
 }

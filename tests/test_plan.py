@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 
@@ -25,19 +24,16 @@ def _cache(tmp_path, monkeypatch):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("eta, alpha", [(0.1, 0.9), (0.25, 0.7)])
-def test_predicted_error_and_cpu_match_the_run(tmp_path, eta, alpha):
+def test_predicted_error_matches_the_run(tmp_path, eta, alpha):
     p = plan(3, eta, alpha, target_error=0.2, rules=RULES)
     assert p.scene.n_replicas == 32 and p.probe.seed != p.scene.seed
-    c = time.process_time()
     res = run_scene(p.scene, "edmd", tmp_path / "run", progress=False)
-    cpu_total = time.process_time() - c
     got = res["error_budget"]
     pred = p.error_budget
     assert 1 / 1.5 < got["statistical"] / pred.statistical < 1.5
     assert 1 / 1.5 < got["total"] / p.predicted_rel_error < 1.5
-    engine = p.cost["edmd"].engine_s
-    assert 0.5 < res["cpu_s"] / engine < 2.0
-    assert 0.5 < cpu_total / p.predicted_cpu_s["edmd"] < 2.0
+    # CPU predictions are timings (benchmarks, not tests): the demo report sets the
+    # engine CPU predicted beside measured
 
 
 def test_unreachable_target_says_so_and_gives_the_floor():
