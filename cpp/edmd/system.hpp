@@ -234,6 +234,8 @@ class System {
   void recompute_energy();
   // Sum of the stored fluid velocities squared (energy and temperature share it).
   double fluid_v2_sum() const;
+  // Sum of the stored velocities squared of species s (0 fluid, 1 impurity); its count.
+  double species_v2_sum(int s, int* count) const;
   // Permute the storage so particles of one cell are contiguous and cells are in index
   // order (counting sort, stable in the old slot order: deterministic). O(N).
   void sort_by_cell();

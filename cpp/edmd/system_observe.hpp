@@ -6,17 +6,25 @@
 namespace edmd {
 
 template <int D>
-inline double System<D>::fluid_v2_sum() const {
+inline double System<D>::species_v2_sum(int s, int* count) const {
   // By species, not by slot: sort_by_cell reorders storage, so after it the first
   // n_fluid_ slots hold impurities too (the species is the counter's low bit).
   double e = 0;
+  int cnt = 0;
   for (int i = 0; i < n_; ++i) {
-    if (has_impurities_ && (hot[i].counter & 1u) != 0u) continue;
+    if ((int)(hot[i].counter & 1u) != s) continue;
     double v2 = 0;
     for (int k = 0; k < D; ++k) v2 += hot[i].v[k] * hot[i].v[k];
     e += v2;
+    ++cnt;
   }
+  if (count != nullptr) *count = cnt;
   return e;
+}
+
+template <int D>
+inline double System<D>::fluid_v2_sum() const {
+  return species_v2_sum(0, nullptr);
 }
 
 template <int D>
@@ -27,15 +35,8 @@ inline double System<D>::temperature() const {
 
 template <int D>
 inline double System<D>::species_temperature(int s) const {
-  double e = 0;
   int cnt_s = 0;
-  for (int i = 0; i < n_; ++i) {
-    if ((int)(hot[i].counter & 1u) != s) continue;
-    double v2 = 0;
-    for (int k = 0; k < D; ++k) v2 += hot[i].v[k] * hot[i].v[k];
-    e += v2;
-    ++cnt_s;
-  }
+  const double e = species_v2_sum(s, &cnt_s);
   if (cnt_s == 0) return std::nan("");
   return clock_.lambda() * clock_.lambda() * mass_[s] * e / (D * (double)cnt_s);
 }
