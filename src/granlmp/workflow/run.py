@@ -76,19 +76,26 @@ def _load_replica(path: Path, scene: Scene, engine: str) -> Trajectory | None:
     return tr
 
 
+def _launcher_int(names: tuple[str, ...], default: int) -> int:
+    """The first of the MPI launchers' environment variables ``names`` that is set, as an
+    integer (``default`` when none is set or it is not a number)."""
+    for var in names:
+        if var in os.environ:
+            try:
+                return int(os.environ[var])
+            except ValueError:
+                return default
+    return default
+
+
 def mpi_rank() -> int:
     """This process's rank when started by mpiexec/mpirun (0 otherwise).
 
     Under ``mpirun -np K granlmp run ... --engine lammps`` every rank runs the same driver
     and gets the same Trajectory; only rank 0 writes files.
     """
-    for var in ("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK", "MV2_COMM_WORLD_RANK"):
-        if var in os.environ:
-            try:
-                return int(os.environ[var])
-            except ValueError:
-                return 0
-    return 0
+    return _launcher_int(("PMI_RANK", "OMPI_COMM_WORLD_RANK", "PMIX_RANK",
+                          "MV2_COMM_WORLD_RANK"), 0)
 
 
 def replica_workers(engine: str, n_missing: int, workers: int | None = None) -> int:
@@ -107,13 +114,8 @@ def replica_workers(engine: str, n_missing: int, workers: int | None = None) -> 
 
 def mpi_world_size() -> int:
     """Ranks of an mpirun/mpiexec launch (1 otherwise), from the launcher's environment."""
-    for var in ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE", "MV2_COMM_WORLD_SIZE"):
-        if var in os.environ:
-            try:
-                return int(os.environ[var])
-            except ValueError:
-                return 1
-    return 1
+    return _launcher_int(("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE",
+                          "MV2_COMM_WORLD_SIZE"), 1)
 
 
 def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
