@@ -271,6 +271,10 @@ class Runner:
             elif due:
                 self.save("wall")
 
+    def _ds_per_step(self) -> float:
+        """s advanced by one step at the current T (Eq. 2.22): sqrt(2T) dt/l."""
+        return math.sqrt(2.0 * self.state.T) * self.ds.dt / self.ds.ell
+
     def _advance_to(self, target: float) -> None:
         """Run until s is within half a step of ``target``.
 
@@ -281,8 +285,7 @@ class Runner:
         """
         self._run_pending()  # a chunk interrupted before the checkpoint
         for _ in range(16):
-            rate = math.sqrt(2.0 * self.state.T) * self.ds.dt / self.ds.ell  # ds per step
-            steps = (target - self.s_now()) / rate
+            steps = (target - self.s_now()) / self._ds_per_step()
             if steps < 0.5:
                 return
             n = round(steps) if steps <= LANDING_EXACT_STEPS else int(steps * LANDING_SHORT)
@@ -378,8 +381,7 @@ class Runner:
         s_target, is_sample = self.events[st.event]
         if not is_sample and st.event + 1 < len(self.events):
             nxt, nxt_is_sample = self.events[st.event + 1]
-            rate = math.sqrt(2.0 * st.T) * self.ds.dt / self.ds.ell
-            if nxt_is_sample and nxt - s_target < rate:
+            if nxt_is_sample and nxt - s_target < self._ds_per_step():
                 s_target = nxt  # rescale on the sample's step: the sample keeps its half step
         self._advance_to(s_target)
         if is_sample:
