@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from functools import lru_cache
 from typing import Any
 
 from granlmp.scene import Scene
@@ -89,13 +90,19 @@ def scene_bias(scene: Scene) -> Any:
     st = scene.lammps
     if scene.tracers.kind != "self":
         return None  # the impurity bias is not derived (docs/softness.md)
+    return predicted_bias(scene.dim, scene.packing_fraction, scene.alpha,
+                          float(st.tc_over_tau),
+                          var_e=restitution_variance(scene.alpha, float(st.dt_over_tc)))
+
+
+@lru_cache(maxsize=64)
+def restitution_variance(alpha: float, dt_over_tc: float) -> float:
+    """Collision-to-collision variance of the stepped contact's restitution at the damping
+    fitted to ``alpha`` (cached: a summary's budget and its hard-sphere limit both ask)."""
     from granlmp.lammps.contact import fit_damping_restitution, verlet_collision
 
-    r = float(st.dt_over_tc)
-    e_in = fit_damping_restitution(scene.alpha, r) if scene.alpha < 1.0 else 1.0
-    e = verlet_collision(e_in, r)[0]
-    return predicted_bias(scene.dim, scene.packing_fraction, scene.alpha,
-                          float(st.tc_over_tau), var_e=float(e.var()))
+    e_in = fit_damping_restitution(alpha, dt_over_tc) if alpha < 1.0 else 1.0
+    return float(verlet_collision(e_in, dt_over_tc)[0].var())
 
 
 def softness_term(scene: Scene) -> tuple[float, float] | None:
