@@ -82,7 +82,10 @@ def signal_when_ready(child: str, args: list[str], cwd: Path, sig: int,
 
     The child writes its message (and closes WFD) where the signal must land, then waits
     there; the parent's read returns at once, so no sleep synchronises the two, however
-    loaded the machine. A child that ends without writing gets no signal. Returns (the
+    loaded the machine. The child waits in short sleeps, not one long one: the kernel may
+    hand the signal to any thread (numpy's BLAS pool), and Python then runs the handler
+    only at the main thread's next bytecode. A child that ends without writing gets no
+    signal. Returns (the
     message, b"" if none; the exit code; stderr).
     """
     rfd, wfd = os.pipe()

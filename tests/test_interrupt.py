@@ -49,7 +49,10 @@ def hook(runner):
     os.close(ready_fd)
     # The parent's signal raises KeyboardInterrupt in here (SIGTERM via the CLI's handler),
     # that is inside the run; a signal that never comes fails the test instead of hanging.
-    time.sleep(120)
+    # Short sleeps: the kernel may hand the signal to a BLAS worker thread, and then only
+    # the main thread's next bytecode runs the handler (one long sleep would not wake).
+    for _ in range(1200):
+        time.sleep(0.1)
     os._exit(3)
 
 hook.fired = False

@@ -63,7 +63,10 @@ def hook(runner):
     hook.fired = True
     os.write(ready_fd, b"READY")
     os.close(ready_fd)
-    time.sleep(120)  # SIGTERM raises KeyboardInterrupt in here, inside the second point
+    # SIGTERM raises KeyboardInterrupt in here, inside the second point; short sleeps since
+    # the signal may land on a BLAS thread, and the main thread runs the handler between them
+    for _ in range(1200):
+        time.sleep(0.1)
     os._exit(3)
 
 hook.fired = False
