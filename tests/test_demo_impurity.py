@@ -104,6 +104,57 @@ def test_theory_without_an_answer_shows_the_flag_not_a_number():
     assert rep.figure_points(study, study.plans[0].state, "edmd") is None
 
 
+def test_impurity_values_are_quoted_in_the_tracer_limit():
+    # the correction's own record (to_tracer_limit, granlmp.theory.tracer_limit) is the
+    # reference: the report quotes D0* and phi corrected to one impurity, not the raw run
+    from granlmp.theory.tracer_limit import to_tracer_limit, tracer_correction
+
+    c = tracer_correction(3, 0.1, 0.9, n_fluid=300, n_impurities=28, mass_ratio=2.0)
+    t = to_tracer_limit(c, 0.1321, 0.0013, None, None, 0.53, 0.004, 0.12)
+    assert abs(c.D_factor - 1.0) > 0.01  # a correction the test can see
+    r = RunSummary(engine="edmd", D_einstein=0.1321, D_einstein_err=0.0013, diffusive=True,
+                   phi_measured=0.53, phi_measured_err=0.004, tracer_limit=t.to_dict())
+    d, phi = rep.quoted(r), rep.quoted(r, "phi_measured")
+    assert d.value == pytest.approx(t.D_einstein, rel=1e-12)
+    assert d.err == pytest.approx(t.D_einstein_err, rel=1e-12)
+    assert phi.value == pytest.approx(t.phi, rel=1e-12)
+    assert phi.err == pytest.approx(t.phi_err, rel=1e-12)
+    assert _d_cells(_study(r, THEORY))[0] == f"{t.D_einstein:.4g} ± {t.D_einstein_err:.2g}"
+
+
+# ------------------------------------------------------------- the CPU budget
+def _costed_plan(mass_ratio: float, per_replica_s: float, replicas: int) -> StatePlan:
+    from types import SimpleNamespace
+
+    from granlmp.scene import Scene
+
+    scene = Scene.from_dict({"dim": 3, "n_particles": 300, "packing_fraction": 0.1,
+                             "alpha": 0.9, "n_replicas": replicas,
+                             "tracers": {"kind": "impurity", "count": 2,
+                                         "mass_ratio": mass_ratio}}, warn=False)
+    cost = SimpleNamespace(engine_s=per_replica_s * replicas, analysis_s=1.0)
+    plan = SimpleNamespace(scene=scene, cost={"lammps": cost}, probe=None,
+                           predicted_cpu_s={"lammps": cost.engine_s + 1.0})
+    return StatePlan(State(0.1, 1.0, 0.9, mass_ratio), plan=plan)  # type: ignore[arg-type]
+
+
+def test_cut_engine_runs_the_cheapest_states_within_its_budget():
+    from granlmp.workflow.demo_impurity import allocate
+
+    # minimum runs (4 replicas + 1 s analysis): 5, 9, 41 and 401 CPU s; budget 100
+    plans = [_costed_plan(m, c, 50) for m, c in ((0.5, 1.0), (2.0, 2.0), (5.0, 10.0),
+                                                 (10.0, 100.0))]
+    allocate(plans, ["lammps"], 100.0)
+    ran = [sp.state.mass_ratio for sp in plans if "lammps" in sp.scenes]
+    assert ran == [0.5, 2.0, 5.0]
+    assert "401 CPU s" in plans[3].skipped["lammps"]
+    spent = sum(sp.predicted_cpu_s["lammps"] for sp in plans if "lammps" in sp.scenes)
+    assert spent <= 100.0 and spent > 100.0 - 10.0  # the budget used to within a replica
+    # water-filling: m0/m = 5 takes its smallest run (41 s, above the equal share of 33),
+    # the other two split the 59 s left: 28 and 14 replicas (29 s each)
+    assert [sp.scenes["lammps"].n_replicas for sp in plans[:3]] == [28, 14, 4]
+
+
 # ------------------------------------------------------------- the quick study
 @pytest.fixture(scope="module")
 def quick_study(tmp_path_factory):
@@ -162,6 +213,7 @@ def test_quick_report_numbers_are_its_json(quick_study):
             lim = ((row.get("hard_sphere_limit") or {}).get("limit") or {}).get(
                 "D_einstein") or {}
             d = lim["value"] if lim.get("value") is not None else row["D_einstein"]
+            d *= (row.get("tracer_limit") or {}).get("D_factor", 1.0)  # one impurity
             if not row["diffusive"]:
                 assert cells[5] == "non_diffusive_window"
                 continue

@@ -20,6 +20,7 @@ Example
 from __future__ import annotations
 
 import json
+import math
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -46,8 +47,12 @@ SIZE_RATIOS = (1.0, 2.0)
 ALPHAS = (0.9, 0.7)
 #: packing 0.1 and the dilute limit
 PACKINGS = (0.1, 0.01)
-#: the full study: boxes of at most 600 particles, one window length (as ``granlmp demo``)
-RULES = PlanRules(n_max=600, s_max_factors=(1.0,))
+#: the full study: boxes of at most 600 particles, one window length (as ``granlmp demo``),
+#: probes of at most 20 CPU s and 64 replicas (uncapped, the planning of the slowly
+#: relaxing heavy impurities alone takes minutes; a drift the capped probe leaves
+#: unresolved is counted at its error in the plan)
+RULES = PlanRules(n_max=600, s_max_factors=(1.0,), probe_cpu_cap_s=20.0,
+                  max_probe_replicas=64)
 #: LAMMPS runs keep at least this many replicas when cut to their CPU share
 MIN_CUT_REPLICAS = 4
 #: the quick study (CI): a tiny grid, small boxes and probes, a smoke test
@@ -96,6 +101,9 @@ class StatePlan:
     cuts: dict[str, tuple[int, float | None]] = field(default_factory=dict)
     #: engine -> predicted CPU s of the run as it is run
     predicted_cpu_s: dict[str, float] = field(default_factory=dict)
+    #: engine -> why it does not run this state (the study's CPU budget)
+    skipped: dict[str, str] = field(default_factory=dict)
+
 
 
 def study_states(quick: bool) -> list[State]:
@@ -124,8 +132,7 @@ def allocate(plans: list[StatePlan], engines: list[str], budget_s: float,
              min_replicas: int = MIN_CUT_REPLICAS) -> None:
     """Fill each plan's ``scenes``: in the order of ``engines``, an engine whose planned
     runs (all states) fit what is left of ``budget_s`` runs them as planned; the others
-    share the rest equally over their states, each run cut to the replicas its share
-    pays for (at least ``min_replicas``, at most the plan's)."""
+    share the rest (:func:`_share`)."""
     ok = [sp for sp in plans if sp.plan is not None]
     left = budget_s
     cut_engines = []
@@ -139,10 +146,56 @@ def allocate(plans: list[StatePlan], engines: list[str], budget_s: float,
             assert sp.plan is not None
             sp.scenes[e] = sp.plan.scene
             sp.predicted_cpu_s[e] = sp.plan.predicted_cpu_s.get(e, 0.0)
-    share = max(0.0, left) / max(1, len(cut_engines) * len(ok))
     for e in cut_engines:
-        for sp in ok:
-            _cut(sp, e, share, min_replicas)
+        _share(ok, e, max(0.0, left) / len(cut_engines), min_replicas)
+
+
+def _run_cost(sp: StatePlan, engine: str, b: int) -> float:
+    """Predicted CPU s of ``engine`` on ``sp`` with ``b`` replicas (the plan's cost model:
+    engine CPU per replica, analysis apart)."""
+    assert sp.plan is not None
+    c = sp.plan.cost.get(engine)
+    if c is None:
+        return 0.0
+    return c.engine_s / sp.plan.scene.n_replicas * b + c.analysis_s
+
+
+def _share(plans: list[StatePlan], engine: str, budget_s: float, min_replicas: int) -> None:
+    """``engine`` on as many states as ``budget_s`` pays for at ``min_replicas`` each,
+    cheapest first (each other state gets its reason in ``skipped``); the budget is then
+    shared by water-filling: a state whose planned run costs less than an equal share
+    runs as planned, one whose smallest run costs more runs that, and the others split
+    the rest equally, each cut to the replicas its share pays for."""
+    def planned(sp: StatePlan) -> int:
+        assert sp.plan is not None
+        return sp.plan.scene.n_replicas
+
+    chosen, spent = [], 0.0
+    for sp in sorted(plans, key=lambda sp: _run_cost(sp, engine, min(min_replicas,
+                                                                       planned(sp)))):
+        b = min(min_replicas, planned(sp))
+        c = _run_cost(sp, engine, b)
+        if spent + c <= budget_s:
+            chosen.append(sp)
+            spent += c
+        else:
+            sp.skipped[engine] = (f"not run: {b} replicas are predicted at {c:.3g} CPU s, "
+                                  "beyond the study's CPU budget")
+    # water-filling: every run between its smallest and its planned cost, the rest shared
+    fixed: dict[int, float] = {}
+    while len(fixed) < len(chosen):
+        rest = [sp for sp in chosen if id(sp) not in fixed]
+        share = (budget_s - sum(fixed.values())) / len(rest)
+        full = {id(sp): _run_cost(sp, engine, planned(sp)) for sp in rest
+                if _run_cost(sp, engine, planned(sp)) <= share}
+        least = {id(sp): _run_cost(sp, engine, min(min_replicas, planned(sp)))
+                 for sp in rest
+                 if _run_cost(sp, engine, min(min_replicas, planned(sp))) >= share}
+        if not (full or least):
+            break
+        fixed.update(full or least)
+    for sp in chosen:
+        _cut(sp, engine, fixed.get(id(sp), share), min_replicas)
 
 
 def _cut(sp: StatePlan, engine: str, share: float, min_replicas: int) -> None:
@@ -155,7 +208,9 @@ def _cut(sp: StatePlan, engine: str, share: float, min_replicas: int) -> None:
         sp.scenes[engine] = p.scene
         return
     per_replica = cost.engine_s / b_plan
-    b = int(max(0.0, share - cost.analysis_s) // per_replica) if per_replica > 0 else b_plan
+    b = b_plan
+    if per_replica > 0 and math.isfinite(share):
+        b = int(max(0.0, share - cost.analysis_s) / per_replica + 1e-9)  # exact shares
     b = min(b_plan, max(min_replicas, b))
     sp.scenes[engine] = p.scene.replace(n_replicas=b)
     sp.predicted_cpu_s[engine] = per_replica * b + cost.analysis_s
@@ -163,21 +218,37 @@ def _cut(sp: StatePlan, engine: str, share: float, min_replicas: int) -> None:
         sp.cuts[engine] = (b, predicted_budget(p.probe, b, engine).total)
 
 
-def plan_study(quick: bool, engines: list[str], progress: bool = True) -> list[StatePlan]:
-    """Every state planned and allocated to the engines within the CPU budget."""
+def plan_study(quick: bool, engines: list[str], progress: bool = True,
+               workers: int | None = None) -> list[StatePlan]:
+    """Every state planned (in ``workers`` processes, default one per core) and allocated
+    to the engines within the CPU budget."""
+    import concurrent.futures as cf
+    import os
+
+    from granlmp.engines import engine_names
+    from granlmp.workflow.cost_model import cost_model
+
     states = study_states(quick)
     target, rules = (QUICK_TARGET, QUICK_RULES) if quick else (TARGET, RULES)
-    plans = []
-    with progress_bar(len(states), desc="plan", enabled=progress) as bar:
-        for st in states:
-            sp = plan_state(st, target, rules)
-            plans.append(sp)
-            bar.update(1, note=f"{st.name}: " + ("refused" if sp.refusal else "planned"))
+    for e in engine_names():  # calibrated before the workers start: all plans read one model
+        try:
+            cost_model(e, 3)
+        except (ImportError, RuntimeError, OSError):
+            pass  # the plans note the missing model
+    n = max(1, min(workers or os.cpu_count() or 1, len(states)))
+    plans: dict[State, StatePlan] = {}
+    with progress_bar(len(states), desc="plan", enabled=progress) as bar, \
+            cf.ProcessPoolExecutor(max_workers=n) as ex:
+        futs = {ex.submit(plan_state, st, target, rules): st for st in states}
+        for f in cf.as_completed(futs):
+            sp = plans[futs[f]] = f.result()
+            bar.update(1, note=f"{sp.state.name}: " + ("refused" if sp.refusal else "planned"))
+    ordered = [plans[st] for st in states]
     if quick:
-        allocate(plans, engines, QUICK_CPU_BUDGET_S, QUICK_RULES.min_replicas)
+        allocate(ordered, engines, QUICK_CPU_BUDGET_S, QUICK_RULES.min_replicas)
     else:
-        allocate(plans, engines, CPU_BUDGET_S)
-    return plans
+        allocate(ordered, engines, CPU_BUDGET_S)
+    return ordered
 
 
 def run_study(plans: list[StatePlan], engines: list[str], root: Path,
@@ -220,7 +291,7 @@ def run_impurity_demo(out: Path, quick: bool = False, engines: list[str] | None 
     engines = engines or ["edmd", "lammps"]
     out.mkdir(parents=True, exist_ok=True)
     t0, c0 = time.time(), cpu_seconds()
-    plans = plan_study(quick, engines, progress)
+    plans = plan_study(quick, engines, progress, workers)
     rows = run_study(plans, engines, out / "runs", workers, force, progress)
     theory = theory_values([sp.state for sp in plans])
     study = rep.Study(plans, rows, theory, engines, quick, QUICK_TARGET if quick else TARGET,

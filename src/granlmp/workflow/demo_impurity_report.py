@@ -78,14 +78,26 @@ class Quoted:
     hard_sphere: bool
 
 
+#: quoted key -> (tracer_limit key of the corrected value, of its factor, of its uncertainty)
+TRACER_KEYS = {"D_einstein": ("D_einstein", "D_factor", "uncertainty"),
+               "phi_measured": ("phi", "phi_factor", "phi_uncertainty")}
+
+
 def quoted(r: RunSummary, key: str = "D_einstein") -> Quoted:
     """``key`` of ``r`` as docs/softness.md tells users to quote it: the
-    ``hard_sphere_limit`` where the result carries one, the raw value otherwise; for D*
-    the total budget with the softness term replaced by the correction's error."""
+    ``hard_sphere_limit`` where the result carries one, the raw value otherwise, and for
+    an impurity that value taken to the tracer limit (``tracer_limit``: its factor, its
+    uncertainty added in quadrature); for D* the total budget with the softness term
+    replaced by the correction's error."""
     lim = ((r.hard_sphere_limit or {}).get("limit") or {}).get(key) or {}
     hs = lim.get("value") is not None
     value = lim["value"] if hs else getattr(r, key)
     err = lim.get("err") if hs else getattr(r, f"{key}_err")
+    tl, names = r.tracer_limit or {}, TRACER_KEYS.get(key)
+    if names and tl.get(names[0]) is not None and value is not None:
+        factor, u = float(tl[names[1]]), float(tl[names[2]])
+        value *= factor
+        err = math.hypot((err or 0.0) * factor, u * abs(value))
     total = None
     if key == "D_einstein" and r.error_budget:
         b = ErrorBudget.from_dict(r.error_budget)
@@ -123,7 +135,7 @@ def _missing(study: Study, sp: StatePlan, engine: str) -> str | None:
         return "planner refused"
     row = study.rows.get((sp.state, engine))
     if row is None:
-        return "not run"
+        return sp.skipped.get(engine, "not run")
     return None if row.ok else f"failed: {first_line(row.error)}"
 
 
@@ -329,22 +341,25 @@ def report_text(study: Study, wall: float, cpu: float) -> str:
         "(Eq. 3.13), phi = T0/T the impurity's temperature ratio; the theory is phi of "
         f"Eq. 3.18 and D0* in three orders: {THEORY_LABELS[FIRST_SONINE]} "
         f"(`{FIRST_SONINE}`), {THEORY_LABELS[SECOND_SONINE]} (`{SECOND_SONINE}`) and "
-        f"{THEORY_LABELS[CONVERGED]} (`{CONVERGED}`, Maxwellian reference), keys of "
-        "`granlmp.theory.theory_table`. m0/m = 1 at sigma0 = sigma is self-diffusion "
-        "(every particle a tracer). LAMMPS values are their `hard_sphere_limit` where the "
-        "result carries one (marked; self-diffusion) and raw otherwise (the softness bias "
-        "of an impurity's D0* and phi is not derived, docs/softness.md).",
+        f"{THEORY_LABELS[CONVERGED]} (`{CONVERGED}`, with the HCS cumulants of both "
+        "species), keys of `granlmp.theory.theory_table`. m0/m = 1 at sigma0 = sigma is "
+        "self-diffusion (every particle a tracer). Impurity values are taken to the "
+        "tracer limit (`tracer_limit` of the results: one impurity in a pure fluid, the "
+        "correction's uncertainty in the error); LAMMPS values are their "
+        "`hard_sphere_limit` (marked), docs/softness.md.",
         "",
         f"Every state is planned (`granlmp plan`) for {pct(study.target)} on D0*; a state "
         "the planner refuses shows its refusal. The event-driven runs are run as planned; "
         f"an engine whose planned runs do not fit what is left of {budget:.0f} predicted "
-        "CPU s is cut, state by state, to the replicas an equal share pays for (the "
-        "budget table gives the count and its predicted error).",
+        "CPU s runs the states whose smallest run fits, cheapest first, each cut to the "
+        "replicas its share pays for (the budget table gives the count and its predicted "
+        "error; the others say 'not run' with their predicted cost).",
         "",
         "## Headline: D0* / converged theory",
         "",
-        f"± the statistical bar; engines {' / '.join(study.engines)}; * the result "
-        "carries a flag (the results table names it: `not_dilute`, a homogeneity flag).",
+        f"± the statistical and concentration error; engines {' / '.join(study.engines)}; "
+        "* the result carries a flag (the results table names it: `not_dilute`, a "
+        "homogeneity flag).",
         "",
         headline_table(study),
         "",
@@ -385,6 +400,12 @@ def _notes(study: Study) -> list[str]:
             if r is not None and d_flag(r, th) == FLAG_NON_DIFFUSIVE:
                 out.append(f"- {sp.state.name}, {e}: {FLAG_NON_DIFFUSIVE}: MSD*(s) did not "
                            "reach its linear regime in the fit window; no D0* is quoted.")
+    for e in study.engines:
+        skipped = [f"{sp.state.name} ({sp.skipped[e].split(': ', 1)[-1]})"
+                   for sp in study.plans if e in sp.skipped]
+        if skipped:
+            out.append(f"- {e} did not run {len(skipped)} state(s), whose smallest run "
+                       f"does not fit the CPU budget: {'; '.join(skipped)}.")
     failures: dict[str, list[str]] = {}
     for (st, e), row in study.rows.items():
         if not row.ok:

@@ -405,18 +405,15 @@ def _event_driven_probe(scene: Scene, n_replicas: int, use_cache: bool) -> Probe
     from granlmp.engines import run_engine
 
     sc = scene.replace(n_replicas=n_replicas, seed=PROBE_SEED)
-    key = _probe_key(sc)
-    path = cache_dir() / "probes.json"
-    cache: dict[str, Any] = {}
+    # one file per probe: planners in parallel processes never drop each other's entries
+    path = cache_dir() / "probes" / f"{_probe_key(sc)}.json"
     if use_cache:
         try:
-            cache = json.loads(path.read_text())
-        except (OSError, ValueError):
-            cache = {}
-        if isinstance(cache, dict) and key in cache:
-            d = dict(cache[key])
+            d = json.loads(path.read_text())
             d["budget"] = ErrorBudget.from_dict(d["budget"])
             return Probe(**d)
+        except (OSError, ValueError, TypeError, KeyError):
+            pass  # absent or unreadable: probe again and rewrite it
     c0 = time.process_time()
     trajs = [run_engine("edmd", sc, replica=k) for k in range(n_replicas)]
     from granlmp.analysis.budget import error_budget
@@ -439,10 +436,8 @@ def _event_driven_probe(scene: Scene, n_replicas: int, use_cache: bool) -> Probe
 
         d = asdict(probe)
         d["budget"] = probe.budget.to_dict()
-        cache = cache if isinstance(cache, dict) else {}
-        cache[key] = d
         path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(path, json.dumps(cache, indent=1, sort_keys=True))
+        atomic_write_text(path, json.dumps(d, indent=1, sort_keys=True))
     return probe
 
 
