@@ -123,7 +123,8 @@ def test_impurity_values_are_quoted_in_the_tracer_limit():
 
 
 # ------------------------------------------------------------- the CPU budget
-def _costed_plan(mass_ratio: float, per_replica_s: float, replicas: int) -> StatePlan:
+def _costed_plan(mass_ratio: float, per_replica_s: float, replicas: int,
+                 edmd_per_replica_s: float = 0.0) -> StatePlan:
     from types import SimpleNamespace
 
     from granlmp.scene import Scene
@@ -132,9 +133,10 @@ def _costed_plan(mass_ratio: float, per_replica_s: float, replicas: int) -> Stat
                              "alpha": 0.9, "n_replicas": replicas,
                              "tracers": {"kind": "impurity", "count": 2,
                                          "mass_ratio": mass_ratio}}, warn=False)
-    cost = SimpleNamespace(engine_s=per_replica_s * replicas, analysis_s=1.0)
-    plan = SimpleNamespace(scene=scene, cost={"lammps": cost}, probe=None,
-                           predicted_cpu_s={"lammps": cost.engine_s + 1.0})
+    cost = {e: SimpleNamespace(engine_s=c * replicas, analysis_s=1.0)
+            for e, c in (("lammps", per_replica_s), ("edmd", edmd_per_replica_s))}
+    plan = SimpleNamespace(scene=scene, cost=cost, probe=None,
+                           predicted_cpu_s={e: c.engine_s + 1.0 for e, c in cost.items()})
     return StatePlan(State(0.1, 1.0, 0.9, mass_ratio), plan=plan)  # type: ignore[arg-type]
 
 
@@ -153,6 +155,22 @@ def test_cut_engine_runs_the_cheapest_states_within_its_budget():
     # water-filling: m0/m = 5 takes its smallest run (41 s, above the equal share of 33),
     # the other two split the 59 s left: 28 and 14 replicas (29 s each)
     assert [sp.scenes["lammps"].n_replicas for sp in plans[:3]] == [28, 14, 4]
+
+
+def test_first_engine_spends_its_part_and_the_second_the_rest():
+    from granlmp.workflow.demo_impurity import FIRST_ENGINE_SHARE, allocate
+
+    # edmd plans 2 x (50 x 2 + 1) = 202 CPU s, above its part 0.6 x 200 = 120: both states
+    # cut to (60 - 1)/2 = 29 replicas (59 s each, 118 in all); lammps gets the 82 left
+    plans = [_costed_plan(m, 1.0, 50, edmd_per_replica_s=2.0) for m in (0.5, 2.0)]
+    allocate(plans, ["edmd", "lammps"], 200.0)
+    assert FIRST_ENGINE_SHARE == 0.6
+    assert [sp.scenes["edmd"].n_replicas for sp in plans] == [29, 29]
+    spent = {e: sum(sp.predicted_cpu_s[e] for sp in plans) for e in ("edmd", "lammps")}
+    assert spent["edmd"] == pytest.approx(118.0)
+    # lammps: 41 s each, 40 replicas (the 82 s left, analysis 1 s per state)
+    assert [sp.scenes["lammps"].n_replicas for sp in plans] == [40, 40]
+    assert spent["edmd"] + spent["lammps"] <= 200.0
 
 
 # ------------------------------------------------------------- the quick study

@@ -4,11 +4,12 @@ D0* and phi of one impurity species (Eqs. 3.18, 4.6, 4.7) in 3D against the mass
 m0/m at sigma0/sigma in {1, 2}, alpha = alpha0 in {0.9, 0.7}, at packing 0.1 and in the
 dilute limit (packing 0.01), with both engines. Every state is planned by
 :func:`granlmp.workflow.plan.plan` for ``TARGET`` on D0*; a state the planner refuses
-keeps its refusal, which the report prints. The event-driven engine runs every plan as
-planned; the LAMMPS runs share what is left of ``CPU_BUDGET_S`` (the predicted CPU of
-all runs), each cut to the replicas its share pays for, with the predicted error of
-that count beside it. m0/m = 1 at sigma0 = sigma is self-diffusion (every particle a
-tracer). Rendering: :mod:`granlmp.workflow.demo_impurity_report`.
+keeps its refusal, which the report prints. The runs share ``CPU_BUDGET_S`` (predicted
+CPU of all runs): the event-driven engine may take ``FIRST_ENGINE_SHARE`` of it, LAMMPS
+the rest; an engine whose plans do not fit its part runs the cheapest states it can pay
+for, each cut to the replicas its share pays for, with the predicted error of that count
+beside it (:func:`allocate`). m0/m = 1 at sigma0 = sigma is self-diffusion (every
+particle a tracer). Rendering: :mod:`granlmp.workflow.demo_impurity_report`.
 
 Example
 -------
@@ -53,6 +54,8 @@ PACKINGS = (0.1, 0.01)
 #: unresolved is counted at its error in the plan)
 RULES = PlanRules(n_max=600, s_max_factors=(1.0,), probe_cpu_cap_s=20.0,
                   max_probe_replicas=64)
+#: the first engine (the event-driven reference) may spend this part of the budget
+FIRST_ENGINE_SHARE = 0.6
 #: LAMMPS runs keep at least this many replicas when cut to their CPU share
 MIN_CUT_REPLICAS = 4
 #: the quick study (CI): a tiny grid, small boxes and probes, a smoke test
@@ -130,24 +133,23 @@ def plan_state(state: State, target: float, rules: PlanRules) -> StatePlan:
 
 def allocate(plans: list[StatePlan], engines: list[str], budget_s: float,
              min_replicas: int = MIN_CUT_REPLICAS) -> None:
-    """Fill each plan's ``scenes``: in the order of ``engines``, an engine whose planned
-    runs (all states) fit what is left of ``budget_s`` runs them as planned; the others
-    share the rest (:func:`_share`)."""
+    """Fill each plan's ``scenes`` within ``budget_s`` predicted CPU s: in the order of
+    ``engines``, each engine may spend FIRST_ENGINE_SHARE of what is left (the last one
+    all of it); one whose planned runs fit runs them as planned, the others run what
+    their part pays for (:func:`_share`)."""
     ok = [sp for sp in plans if sp.plan is not None]
     left = budget_s
-    cut_engines = []
-    for e in engines:
+    for k, e in enumerate(engines):
+        part = left if k == len(engines) - 1 else FIRST_ENGINE_SHARE * left
         need = sum(sp.plan.predicted_cpu_s.get(e, 0.0) for sp in ok)  # type: ignore[union-attr]
-        if need > left:
-            cut_engines.append(e)
-            continue
-        left -= need
-        for sp in ok:
-            assert sp.plan is not None
-            sp.scenes[e] = sp.plan.scene
-            sp.predicted_cpu_s[e] = sp.plan.predicted_cpu_s.get(e, 0.0)
-    for e in cut_engines:
-        _share(ok, e, max(0.0, left) / len(cut_engines), min_replicas)
+        if need <= part:
+            for sp in ok:
+                assert sp.plan is not None
+                sp.scenes[e] = sp.plan.scene
+                sp.predicted_cpu_s[e] = sp.plan.predicted_cpu_s.get(e, 0.0)
+            left -= need
+        else:
+            left -= _share(ok, e, max(0.0, part), min_replicas)
 
 
 def _run_cost(sp: StatePlan, engine: str, b: int) -> float:
@@ -160,12 +162,14 @@ def _run_cost(sp: StatePlan, engine: str, b: int) -> float:
     return c.engine_s / sp.plan.scene.n_replicas * b + c.analysis_s
 
 
-def _share(plans: list[StatePlan], engine: str, budget_s: float, min_replicas: int) -> None:
+def _share(plans: list[StatePlan], engine: str, budget_s: float, min_replicas: int
+           ) -> float:
     """``engine`` on as many states as ``budget_s`` pays for at ``min_replicas`` each,
     cheapest first (each other state gets its reason in ``skipped``); the budget is then
     shared by water-filling: a state whose planned run costs less than an equal share
     runs as planned, one whose smallest run costs more runs that, and the others split
-    the rest equally, each cut to the replicas its share pays for."""
+    the rest equally, each cut to the replicas its share pays for. Returns the predicted
+    CPU s spent."""
     def planned(sp: StatePlan) -> int:
         assert sp.plan is not None
         return sp.plan.scene.n_replicas
@@ -196,6 +200,7 @@ def _share(plans: list[StatePlan], engine: str, budget_s: float, min_replicas: i
         fixed.update(full or least)
     for sp in chosen:
         _cut(sp, engine, fixed.get(id(sp), share), min_replicas)
+    return sum(sp.predicted_cpu_s[engine] for sp in chosen)
 
 
 def _cut(sp: StatePlan, engine: str, share: float, min_replicas: int) -> None:
@@ -295,7 +300,7 @@ def run_impurity_demo(out: Path, quick: bool = False, engines: list[str] | None 
     rows = run_study(plans, engines, out / "runs", workers, force, progress)
     theory = theory_values([sp.state for sp in plans])
     study = rep.Study(plans, rows, theory, engines, quick, QUICK_TARGET if quick else TARGET,
-                      QUICK_CPU_BUDGET_S if quick else CPU_BUDGET_S)
+                      QUICK_CPU_BUDGET_S if quick else CPU_BUDGET_S, FIRST_ENGINE_SHARE)
     rep.impurity_figure(study, out / rep.FIGURE)
     atomic_write_text(out / "impurity.json", json.dumps(study_json(study), indent=1,
                                                         allow_nan=False))
@@ -327,6 +332,7 @@ def study_json(study: Any) -> dict[str, Any]:
             "cuts": {e: {"n_replicas": b, "predicted_rel_error": err}
                      for e, (b, err) in sp.cuts.items()},
             "predicted_cpu_s": sp.predicted_cpu_s,
+            "skipped": sp.skipped,
             "theory": dict(study.theory[st]),
             "rows": {e: study.rows[(st, e)].to_dict() for e in study.engines
                      if (st, e) in study.rows},

@@ -56,6 +56,8 @@ class Study:
     #: the error each state was planned for, and the CPU the study may spend
     target: float
     cpu_budget_s: float
+    #: the part of the budget the first engine may spend
+    first_engine_share: float = 1.0
 
     @staticmethod
     def theory_keys() -> dict[str, str]:
@@ -349,11 +351,13 @@ def report_text(study: Study, wall: float, cpu: float) -> str:
         "`hard_sphere_limit` (marked), docs/softness.md.",
         "",
         f"Every state is planned (`granlmp plan`) for {pct(study.target)} on D0*; a state "
-        "the planner refuses shows its refusal. The event-driven runs are run as planned; "
-        f"an engine whose planned runs do not fit what is left of {budget:.0f} predicted "
-        "CPU s runs the states whose smallest run fits, cheapest first, each cut to the "
-        "replicas its share pays for (the budget table gives the count and its predicted "
-        "error; the others say 'not run' with their predicted cost).",
+        f"the planner refuses shows its refusal. The runs share {budget:.0f} predicted CPU "
+        f"s, {study.engines[0]} first (at most {study.first_engine_share:.0%} of them): "
+        "an engine whose planned "
+        "runs do not fit its part runs the states whose smallest run fits, cheapest "
+        "first, each cut to the replicas its share pays for (the budget table gives the "
+        "count and its predicted error; the others say 'not run' with their predicted "
+        "cost).",
         "",
         "## Headline: D0* / converged theory",
         "",
