@@ -48,15 +48,17 @@ def case(state: str, n: int, count: int, replicas: int, seed: int,
     if not count:  # the pure fluid: its cooling rate only
         return {"n": n, "count": 0, "replicas": replicas, "zeta": res.zeta_measured,
                 "zeta_err": res.zeta_measured_err, "cpu_s": cpu}
-    c = tracer_correction(3, 0.1, a, n, count, m, s, a0, D_measured=D)
-    Dc, errc = c.apply(D, err)
+    # the run's own tracer-limit record (f from the box-free D0*), and f from the raw D0*
+    tl = res.tracer_limit or {}
+    raw = tracer_correction(3, 0.1, a, n, count, m, s, a0, D_measured=D)
     rel = err / D
     return {"n": n, "count": count, "replicas": replicas, "D": D, "err": err,
-            "rel": rel, "D_tracer": Dc, "err_tracer": errc, "factor": c.D_factor,
-            "fraction": c.fraction,
-            "u_corr": c.uncertainty, "theory": D_star(3, 0.1, a, a0, m, s),
+            "rel": rel, "D_tracer": tl.get("D_einstein"), "err_tracer": tl.get("D_einstein_err"),
+            "factor": tl.get("D_factor"), "fraction": tl.get("fraction"),
+            "u_corr": tl.get("uncertainty"), "fraction_raw_D": raw.fraction,
+            "u_corr_raw_D": raw.uncertainty, "theory": D_star(3, 0.1, a, a0, m, s),
             "phi": res.phi_measured, "zeta": res.zeta_measured,
-            "zeta_err": res.zeta_measured_err, "bath_shift_model": c.bath_shift,
+            "zeta_err": res.zeta_measured_err, "bath_shift_model": raw.bath_shift,
             "cpu_s": cpu, "cpu_per_1pct": cpu * (rel / 0.01) ** 2,
             "budget_concentration": (res.error_budget or {}).get("concentration"),
             "flags": ",".join(res.flags)}

@@ -14,6 +14,7 @@ from granlmp.analysis.budget import DILUTE_FRACTION, _not_dilute
 from granlmp.theory import D_star, D_star_self, phi_hcs
 from granlmp.theory.tracer_limit import (
     MODEL_FRACTION,
+    box_free_D,
     largest_count,
     mixture_impurity,
     to_tracer_limit,
@@ -124,3 +125,39 @@ def test_correction_agrees_with_a_five_times_smaller_concentration():
     # ... and the uncorrected values would not agree: the test can tell
     raw_tol = 3.0 * math.hypot(many.D_einstein_err, few.D_einstein_err)
     assert abs(many.D_einstein - few.D_einstein) > raw_tol
+
+
+def _impurity_scene(n: int, alpha: float, dim: int = 3):
+    from granlmp.scene import Scene
+
+    return Scene.from_dict({"dim": dim, "n_particles": n, "packing_fraction": 0.1,
+                            "alpha": alpha, "s_max": 18.5, "sample_interval": 0.025,
+                            "tracers": {"kind": "impurity", "count": 1, "mass_ratio": 5.0,
+                                        "size_ratio": 2.0, "alpha0": 0.9}}, warn=False)
+
+
+def test_box_free_D_is_the_yeh_hummer_corrected_value_where_that_applies():
+    # elastic fluid: the box-free D* that sets f is the box-corrected D* the analysis
+    # reports (theory.finite_size.box_corrected, validated against box series in
+    # docs/finite-size.md), reached through the other function
+    from granlmp.theory.finite_size import box_corrected
+
+    sc, win = _impurity_scene(700, 1.0), (6.0, 18.0)
+    D = 0.08
+    ref = box_corrected(sc, D, 0.001, win)[0]
+    assert abs(ref / D - 1.0) > 1e-3  # a term the test can see
+    assert box_free_D(sc, D, 0.001, win) == pytest.approx(ref, rel=1e-12)
+
+
+def test_box_free_D_lowers_f_where_the_box_raises_D():
+    # the hard state near L_shear: the transverse modes raise the measured D0*, which is
+    # no miss of Eq. 4.7, so the fraction f falls; in 2D the term is not assessed
+    sc, win = _impurity_scene(700, 0.8), (6.0, 18.0)
+    D = 1.57 * D_star(3, 0.1, 0.8, 0.9, 5.0, 2.0)
+    Dfree = box_free_D(sc, D, 0.002, win)
+    assert Dfree < D
+    raw = tracer_correction(3, 0.1, 0.8, 700, 1, 5.0, 2.0, 0.9, D_measured=D)
+    free = tracer_correction(3, 0.1, 0.8, 700, 1, 5.0, 2.0, 0.9, D_measured=Dfree)
+    assert free.fraction < raw.fraction and free.uncertainty < raw.uncertainty
+    sc2 = _impurity_scene(400, 0.8, dim=2)
+    assert box_free_D(sc2, D, 0.002, win) == D

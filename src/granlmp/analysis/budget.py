@@ -357,15 +357,16 @@ def _concentration(analysis: DiffusionAnalysis, scene: Scene,
     """The concentration component: the tracer-limit correction's uncertainty, plus the
     effect on D* of a bath shift measured against a reference run beyond two sigma of
     the mixture estimate (docs/error-budget.md, "The concentration correction")."""
-    from granlmp.theory.tracer_limit import tracer_correction
+    from granlmp.theory.tracer_limit import box_free_D, tracer_correction
 
     r = analysis.results
     if scene.n_impurities == 0:
         notes["concentration"] = "does not apply: self-diffusion, no impurities"
         return None
+    D = box_free_D(scene, value, r.D_einstein_err, r.fit_range)
     c = tracer_correction(scene.dim, scene.packing_fraction, scene.alpha, scene.n_particles,
                           scene.n_impurities, scene.mass_ratio, scene.size_ratio,
-                          scene.alpha0, scene.alpha00, D_measured=value)
+                          scene.alpha0, scene.alpha00, D_measured=D)
     term, note = c.uncertainty, (
         f"tracer-limit correction x{c.D_factor:.4f} on D*, x{c.phi_factor:.4f} on phi "
         f"(bath shift {c.bath_shift:+.2%}, impurity-impurity collisions "

@@ -185,6 +185,32 @@ def tracer_correction(dim: int, eta: float, alpha: float, n_fluid: int, n_impuri
                             impurity_share=mix.impurity_share, fraction=f)
 
 
+def box_free_D(scene: Any, D: float | None, D_err: float | None,
+               fit_range: Any) -> float | None:
+    """The measured D0* with the box term of :func:`granlmp.theory.finite_size.finite_size_term`
+    removed, the value whose miss of Eq. (4.7) sets the correction's fraction f: a box
+    near L_shear raises the measured D0* by its transverse modes (+5% to +7.5% for
+    m0/m = 5, sigma0/sigma = 2 at packing 0.1, N = 281-700), which is no miss of the
+    kinetic theory. ``D`` itself where the term is not assessed (d = 2, a box at or
+    beyond L_shear, no window).
+
+    >>> box_free_D(None, None, None, None) is None
+    True
+    """
+    from granlmp.theory.finite_size import finite_size_term
+
+    if D is None or not (math.isfinite(D) and D > 0) or scene is None or not fit_range:
+        return D
+    try:
+        term = finite_size_term(scene, D_star=D, D_star_err=D_err,
+                                fit_range=(float(fit_range[0]), float(fit_range[1])))
+    except ValueError:  # a window too short for the mode sum
+        return D
+    if term is None or not math.isfinite(term[0]):
+        return D
+    return D * (1.0 - term[0])
+
+
 def largest_count(dim: int, eta: float, alpha: float, n_fluid: int, limit: float,
                   mass_ratio: float = 1.0, size_ratio: float = 1.0,
                   alpha0: float | None = None, alpha00: float | None = None,

@@ -182,13 +182,14 @@ def _breakdown(dim: int, eta: float, alpha: float, alpha0: float, mass_ratio: fl
 def _tracer_limit(scene: Scene, out: RunSummary) -> dict[str, Any] | None:
     """Impurity Scenes: D*, its Green-Kubo form and phi corrected to the tracer limit
     (granlmp.theory.tracer_limit), the values the error budget is of; None otherwise."""
-    from granlmp.theory.tracer_limit import to_tracer_limit, tracer_correction
+    from granlmp.theory.tracer_limit import box_free_D, to_tracer_limit, tracer_correction
 
     if scene.n_impurities == 0:
         return None
+    D = box_free_D(scene, out.D_einstein, out.D_einstein_err, out.fit_range)
     c = tracer_correction(scene.dim, scene.packing_fraction, scene.alpha, scene.n_particles,
                           scene.n_impurities, scene.mass_ratio, scene.size_ratio,
-                          scene.alpha0, scene.alpha00, D_measured=out.D_einstein)
+                          scene.alpha0, scene.alpha00, D_measured=D)
     t = to_tracer_limit(c, out.D_einstein, out.D_einstein_err, out.D_green_kubo,
                         out.D_green_kubo_err, out.phi_measured, out.phi_measured_err,
                         out.D_theory)
