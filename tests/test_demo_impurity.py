@@ -157,6 +157,18 @@ def test_cut_engine_runs_the_cheapest_states_within_its_budget():
     assert [sp.scenes["lammps"].n_replicas for sp in plans[:3]] == [28, 14, 4]
 
 
+def test_a_capped_plan_is_not_run_and_says_why():
+    from granlmp.workflow.demo_impurity import allocate
+
+    capped = _costed_plan(10.0, 1.0, 8)
+    capped.plan.cost, capped.plan.predicted_cpu_s = {}, {}  # type: ignore[union-attr]
+    capped.plan.notes = ["a diffusive window needs s_max = 480"]  # type: ignore[union-attr]
+    plans = [_costed_plan(2.0, 1.0, 8), capped]
+    allocate(plans, ["lammps"], 100.0)
+    assert "lammps" in plans[0].scenes and "lammps" not in capped.scenes
+    assert capped.skipped["lammps"] == "not run: a diffusive window needs s_max = 480"
+
+
 def test_first_engine_spends_its_part_and_the_second_the_rest():
     from granlmp.workflow.demo_impurity import FIRST_ENGINE_SHARE, allocate
 

@@ -137,9 +137,13 @@ def allocate(plans: list[StatePlan], engines: list[str], budget_s: float,
     ``engines``, each engine may spend FIRST_ENGINE_SHARE of what is left (the last one
     all of it); one whose planned runs fit runs them as planned, the others run what
     their part pays for (:func:`_share`)."""
-    ok = [sp for sp in plans if sp.plan is not None]
     left = budget_s
     for k, e in enumerate(engines):
+        ok = [sp for sp in plans if sp.plan is not None and e in sp.plan.cost]
+        for sp in plans:
+            if sp.plan is not None and e not in sp.plan.cost:  # a capped plan: nothing to run
+                sp.skipped[e] = "not run: " + (sp.plan.notes[-1] if sp.plan.notes else
+                                               f"no {e} cost")
         part = left if k == len(engines) - 1 else FIRST_ENGINE_SHARE * left
         need = sum(sp.plan.predicted_cpu_s.get(e, 0.0) for sp in ok)  # type: ignore[union-attr]
         if need <= part:
@@ -211,6 +215,7 @@ def _cut(sp: StatePlan, engine: str, share: float, min_replicas: int) -> None:
     b_plan = p.scene.n_replicas
     if cost is None:
         sp.scenes[engine] = p.scene
+        sp.predicted_cpu_s[engine] = 0.0
         return
     per_replica = cost.engine_s / b_plan
     b = b_plan
