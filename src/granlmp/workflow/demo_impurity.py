@@ -38,10 +38,11 @@ from granlmp.workflow.sweep import run_points
 #: the planned relative error on D0* (one sigma)
 TARGET = 0.02
 #: predicted CPU seconds of all runs (both engines, engine + analysis): 10 minutes on 2
-#: cores over the measured ratio of the study's whole CPU to its predicted runs (934 s
-#: for 572 predicted, 1.6, mostly the analysis of the many-replica event-driven runs,
-#: which the cost model under-predicts), less the planner's probes of a fresh cache (85 s)
-CPU_BUDGET_S = 650.0
+#: cores (1200 CPU s) less the planning of a fresh cache (about 250 CPU s), over the
+#: measured ratio of the study's CPU after planning to its predicted runs (951 s for 650
+#: predicted, 1.46: the per-run start-up, theory and analysis of 73 runs, and LAMMPS
+#: engines 26% above their prediction), with a fifth kept for the runs' uneven lengths
+CPU_BUDGET_S = 420.0
 #: the grid of the full study (m0/m = 1 at sigma0 = sigma is the tagged-particle case)
 MASS_RATIOS = (0.25, 0.5, 1.0, 2.0, 5.0, 10.0)
 SIZE_RATIOS = (1.0, 2.0)
