@@ -81,6 +81,16 @@ def test_short_trajectory_is_rejected_clearly(make_scene):
         DiffusionAnalysis(tr)
 
 
+def test_more_blocks_than_pairs_of_samples_still_fit_the_cooling_rate(make_scene):
+    # 40 samples in 100 blocks: the cooling-rate fit uses blocks of two samples (it raised
+    # IndexError); the Ornstein-Uhlenbeck bath does not cool, zeta* = 0 exactly
+    sc = make_scene(OU, tracers={"count": 128}, s_max=0.78, sample_interval=0.02)
+    tr = ornstein_uhlenbeck_trajectory(sc, omega=2.0, seed=3)
+    assert tr.n_samples == 40
+    r = DiffusionAnalysis(tr, n_blocks=100).run().results
+    assert r.zeta_measured == pytest.approx(0.0, abs=1e-12)
+
+
 def test_four_replicas_are_the_blocks(make_scene):
     sc = make_scene(OU, tracers={"count": 16})
     trs = [ornstein_uhlenbeck_trajectory(sc, omega=2.0, seed=40 + k) for k in range(6)]

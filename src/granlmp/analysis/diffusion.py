@@ -320,7 +320,9 @@ class DiffusionAnalysis:
                 fits.append(-np.polyfit(tr.s, tr.lnT_cooled, 1)[0])
         else:
             tr = trs[0]
-            parts = np.array_split(np.arange(tr.n_samples), self.n_blocks)
+            # blocks of at least two samples, however many were asked for
+            parts = np.array_split(np.arange(tr.n_samples),
+                                   max(1, min(self.n_blocks, tr.n_samples // 2)))
             for p in parts:
                 if len(p) >= 2:
                     fits.append(-np.polyfit(tr.s[p], tr.lnT_cooled[p], 1)[0])
