@@ -6,6 +6,10 @@ process (a fresh interpreter, so imports count), once per source tree given with
 time (``resource.getrusage(RUSAGE_CHILDREN)``), the engine's is the ``cpu_s`` of its
 results file (summed over replicas), disk is every file the run wrote.
 
+``--cold-cache`` gives every run an empty ``GRANLMP_CACHE_DIR``, so that the theory table
+is computed as in the first run of a state (by default the user's cache serves it from the
+second run on, :mod:`granlmp.theory.table_cache`).
+
 ``--phases`` splits one run of each Scene (per source tree) into its parts instead, in one
 child process timed with ``time.process_time``: the imports of a run, the engine (with
 its checkpoint writes) and its own ``cpu_s``, the trajectory files, the analysis, the
@@ -56,10 +60,19 @@ def _children_cpu() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def run_once(scene: Path, src: Path, extra: list[str]) -> Cost:
-    """One ``granlmp run`` of ``scene`` with the package under ``src``, in a fresh folder."""
+def _env(src: Path, tmp: str, cold: bool) -> dict[str, str]:
+    """The child's environment: ``src`` first on the path; with ``cold`` an empty cache
+    folder (no theory table of an earlier run, :mod:`granlmp.theory.table_cache`)."""
     env = {**os.environ, "PYTHONPATH": str(src)}
+    if cold:
+        env["GRANLMP_CACHE_DIR"] = str(Path(tmp) / "cache")
+    return env
+
+
+def run_once(scene: Path, src: Path, extra: list[str], cold: bool = False) -> Cost:
+    """One ``granlmp run`` of ``scene`` with the package under ``src``, in a fresh folder."""
     with tempfile.TemporaryDirectory() as tmp:
+        env = _env(src, tmp, cold)
         out = Path(tmp) / "out"
         before = _children_cpu()
         r = subprocess.run([sys.executable, "-m", "granlmp", "run", str(scene), "--out",
@@ -113,10 +126,10 @@ print(json.dumps(t))
 """
 
 
-def phases(scene: Path, src: Path) -> dict[str, float]:
+def phases(scene: Path, src: Path, cold: bool = False) -> dict[str, float]:
     """CPU seconds of each part of one run of ``scene`` (see ``PHASES``)."""
-    env = {**os.environ, "PYTHONPATH": str(src)}
     with tempfile.TemporaryDirectory() as tmp:
+        env = _env(src, tmp, cold)
         r = subprocess.run([sys.executable, "-c", PHASES, str(scene), tmp], env=env,
                            capture_output=True, text=True)
     if r.returncode != 0:
@@ -155,6 +168,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plots", action="store_true", help="pass --plots to granlmp run")
     ap.add_argument("--phases", action="store_true", help="CPU of each part of one run")
     ap.add_argument("--json", action="store_true", help="one JSON object per row")
+    ap.add_argument("--cold-cache", action="store_true", help="every run with an empty "
+                    "GRANLMP_CACHE_DIR (the theory table computed, as in a first run)")
     a = ap.parse_args(argv)
     if a.repeat < 1:
         print("--repeat must be at least 1", file=sys.stderr)
@@ -165,14 +180,15 @@ def main(argv: list[str] | None = None) -> int:
         if a.phases:
             for scene in scenes(a, Path(tmp)):
                 for s in srcs:
-                    print(json.dumps({"scene": scene.name, "src": str(s), **phases(scene, s)}))
+                    cpu = phases(scene, s, a.cold_cache)
+                    print(json.dumps({"scene": scene.name, "src": str(s), **cpu}))
             return 0
         rows = []
         for scene in scenes(a, Path(tmp)):
             runs: dict[Path, list[Cost]] = {s: [] for s in srcs}
             for _ in range(a.repeat):
                 for s in srcs:  # alternating, side by side
-                    runs[s].append(run_once(scene, s, extra))
+                    runs[s].append(run_once(scene, s, extra, a.cold_cache))
             for s, cs in runs.items():
                 rows.append(Cost(scene.name, str(s), median(c.run_cpu_s for c in cs),
                                  median(c.engine_cpu_s for c in cs),

@@ -11,6 +11,16 @@ from pathlib import Path
 from typing import Any
 
 
+def cache_dir() -> Path:
+    """Where granlmp keeps what it can recompute (the planner's calibrations, theory tables):
+    $GRANLMP_CACHE_DIR, else $XDG_CACHE_HOME/granlmp, else ~/.cache/granlmp."""
+    env = os.environ.get("GRANLMP_CACHE_DIR")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME")
+    return (Path(xdg) if xdg else Path.home() / ".cache") / "granlmp"
+
+
 def atomic_write(path: Path, write: Callable[[str], None]) -> None:
     """Call ``write(tmp_path)`` on a temporary file beside ``path``, then rename it over."""
     path = Path(path)

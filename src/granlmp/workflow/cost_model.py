@@ -45,7 +45,6 @@ from __future__ import annotations
 import datetime
 import json
 import math
-import os
 import platform
 import time
 from dataclasses import asdict, dataclass
@@ -57,22 +56,13 @@ import numpy as np
 from granlmp._version import __version__
 from granlmp.edmd.seam import collisions_per_unit_s  # noqa: F401 - re-exported
 from granlmp.engines import CostProbe, get_engine
-from granlmp.io import atomic_write_text
+from granlmp.io import atomic_write_text, cache_dir  # cache_dir: re-exported for the planner
 from granlmp.scene import Scene
 
 CACHE_FILE = "cost_model.json"
 #: the layout and meaning of the cached coefficients: 2 = the event-driven cell-grid term
 #: and post-processing without plots (a cache of another version is recalibrated)
 MODEL_VERSION = 2
-
-
-def cache_dir() -> Path:
-    """Where the planner keeps its calibrations: $GRANLMP_CACHE_DIR, else the XDG cache."""
-    env = os.environ.get("GRANLMP_CACHE_DIR")
-    if env:
-        return Path(env)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "granlmp"
 
 
 def cpu_model() -> str:
