@@ -131,6 +131,44 @@ def test_checkpoint_resume_bit_identical(make_scene, tmp_path, monkeypatch, phas
         run(sc, replica=3, checkpoint=path)
 
 
+def test_granlmp_run_writes_no_checkpoint_of_a_finished_replica(make_scene, tmp_path,
+                                                                  monkeypatch):
+    """run_scene writes the trajectory at once, so the engine skips its checkpoint of the
+    finished state (the same samples); periodic and Ctrl-C checkpoints stay, and a run
+    interrupted in its samples resumes from them bit-identically."""
+    from granlmp.workflow.run import run_scene, trajectory_path
+
+    sc = make_scene(IMPURITY, edmd=dict(checkpoint_interval=0.5))
+    monkeypatch.setattr(engine, "CHUNK_EVENTS", 500)
+    ref = run(sc)
+    saved: list[str] = []
+    save = engine._Runner.save
+
+    def counted(runner):
+        saved.append(runner.prog["phase"])
+        save(runner)
+
+    monkeypatch.setattr(engine._Runner, "save", counted)
+
+    def hook(runner):
+        if runner.prog["phase"] == "sample" and runner.prog["k"] == 4:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(engine, "_chunk_hook", hook)
+    out = tmp_path / "out"
+    with pytest.raises(KeyboardInterrupt):
+        run_scene(sc, "edmd", out, progress=False)
+    assert (out / "checkpoint_edmd_r0").exists() and saved[-1] == "sample"
+    monkeypatch.setattr(engine, "_chunk_hook", None)
+    run_scene(sc, "edmd", out, progress=False)
+    assert "done" not in saved and "sample" in saved
+    assert not (out / "checkpoint_edmd_r0").exists()
+    assert_identical(ref, Trajectory.load(trajectory_path(out, "edmd", 0)))
+    # the engine's own call still checkpoints the finished state (it returns it again)
+    run(sc, checkpoint=tmp_path / "ck.npz")
+    assert saved[-1] == "done" and (tmp_path / "ck.npz").exists()
+
+
 def test_bad_arguments(make_scene, tmp_path):
     sc = make_scene(IMPURITY)
     with pytest.raises(TypeError):

@@ -105,7 +105,9 @@ class Engine(Protocol):
 
     def run(self, scene: Scene, replica: int = 0, progress: bool = False,
             checkpoint: Any = None) -> Trajectory:
-        """One replica of ``scene``; an interrupted run resumes from ``checkpoint``."""
+        """One replica of ``scene``; an interrupted run resumes from ``checkpoint``. An
+        engine may also take ``final_checkpoint`` (bool): ``granlmp run`` passes False,
+        since it writes the returned Trajectory at once (edmd)."""
         ...
 
     def default_workers(self) -> int:

@@ -86,10 +86,12 @@ def build_system(scene: Scene, replica: int = 0, cell_factor: float = 1.0) -> _c
 class _Runner:
     """State of one run between chunks (what a checkpoint holds)."""
 
-    def __init__(self, scene: Scene, replica: int, checkpoint: Path | None):
+    def __init__(self, scene: Scene, replica: int, checkpoint: Path | None,
+                 final_checkpoint: bool = True):
         self.scene = scene
         self.replica = replica
         self.path = checkpoint
+        self.final_checkpoint = final_checkpoint
         self.n_total = scene.n_total
         self.grid = np.asarray(scene.s_grid, dtype=float)
         m = len(self.grid)
@@ -231,7 +233,7 @@ class _Runner:
             if bar is not None:
                 bar.close()
         self._account(t_wall, t_cpu)
-        if self.path is not None:
+        if self.path is not None and self.final_checkpoint:
             self.save()
         return self._trajectory()
 
@@ -297,16 +299,20 @@ class _Runner:
 
 
 def run(scene: Scene, replica: int = 0, progress: bool = False,
-        checkpoint: str | os.PathLike[str] | None = None) -> Trajectory:
+        checkpoint: str | os.PathLike[str] | None = None,
+        final_checkpoint: bool = True) -> Trajectory:
     """Simulate one replica of ``scene`` and return its :class:`Trajectory`.
 
     ``replica`` selects an independent random stream (initial lattice filling and
     velocities from SeedSequence([seed, replica])). With ``checkpoint``, the full state is
     written there every ``checkpoint_interval`` collisions per particle, on Ctrl-C and at
     the end; running again with the same path resumes bit-identically (or returns the
-    finished result). Raises :class:`CollapseError` (a RuntimeError) when the dynamics
-    collapses (collisions per unit s explode or nothing advances) and ``ValueError`` /
-    ``TypeError`` for bad arguments.
+    finished result). ``final_checkpoint=False`` skips the one at the end, for a caller
+    that writes the returned Trajectory at once (``granlmp run``: the same samples, and
+    the checkpoint would be deleted right after); the periodic and Ctrl-C ones stay.
+    Raises :class:`CollapseError` (a RuntimeError) when the dynamics collapses (collisions
+    per unit s explode or nothing advances) and ``ValueError`` / ``TypeError`` for bad
+    arguments.
     """
     if not isinstance(scene, Scene):
         raise TypeError(f"scene must be a granlmp.Scene, got {type(scene).__name__}")
@@ -317,5 +323,7 @@ def run(scene: Scene, replica: int = 0, progress: bool = False,
         raise ValueError(f"replica must be >= 0, got {replica}")
     if not isinstance(progress, bool):
         raise TypeError(f"progress must be True or False, got {progress!r}")
+    if not isinstance(final_checkpoint, bool):
+        raise TypeError(f"final_checkpoint must be True or False, got {final_checkpoint!r}")
     path = checkpoint_path(checkpoint)
-    return _Runner(scene, int(replica), path).run(progress)
+    return _Runner(scene, int(replica), path, final_checkpoint).run(progress)

@@ -121,10 +121,13 @@ class EdmdEngine:
                    CostProbe(1200, 0.005, 18.0, 0.6, 1.0), CostProbe(400, 0.02, 36.0, 0.6, 1.0))
 
     def run(self, scene: Scene, replica: int = 0, progress: bool = False,
-            checkpoint: Any = None) -> Trajectory:
+            checkpoint: Any = None, final_checkpoint: bool = True) -> Trajectory:
+        """One replica (:func:`granlmp.edmd.engine.run`; ``final_checkpoint=False``: no
+        checkpoint of the finished state, for a caller that writes the Trajectory)."""
         from granlmp.edmd.engine import run
 
-        return run(scene, replica=replica, progress=progress, checkpoint=checkpoint)
+        return run(scene, replica=replica, progress=progress, checkpoint=checkpoint,
+                   final_checkpoint=final_checkpoint)
 
     def default_workers(self) -> int:
         """One: a replica takes seconds, so processes would cost more than they save."""

@@ -196,8 +196,21 @@ def replica_trajectories(scene: Scene, engine: str, out: Path, force: bool = Fal
             # an interrupted replica resumes from here (deleted once saved)
             ck = replica_checkpoint_path(out, engine, k)
             keep(k, run_engine(engine, scene, replica=k, progress=progress and root,
-                               checkpoint=ck))
+                               checkpoint=ck, **_final_checkpoint_kw(engine, root)))
     return [tr for tr in slots if tr is not None]
+
+
+def _final_checkpoint_kw(engine: str, root: bool) -> dict[str, bool]:
+    """``final_checkpoint=False`` for an engine that takes it (edmd) when this process
+    writes the trajectory right after the engine returns: that checkpoint would hold the
+    same samples and be deleted at once. A kill before the trajectory is written loses
+    what one after the last periodic checkpoint loses (at most ``checkpoint_interval``)."""
+    import inspect
+
+    if not root or run_engine is not _registered_run_engine:  # a substituted engine call
+        return {}
+    params = inspect.signature(get_engine(engine).run).parameters
+    return {"final_checkpoint": False} if "final_checkpoint" in params else {}
 
 
 def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
