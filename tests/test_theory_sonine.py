@@ -223,3 +223,14 @@ def test_no_number_where_the_theory_breaks_down():
     assert t["D"] > 1000  # Eq. 4.7 itself is finite, only huge
     # an ordinary state is not touched by the cut-off check (same value as a fixed grid)
     assert D_fe(3, 0.1, 0.9) == pytest.approx(D_fe(3, 0.1, 0.9, c_max=7.0 * 1.5**2), rel=1e-6)
+
+
+@pytest.mark.parametrize("args,a2,recorded", [
+    ((3, 0.1, 0.8), True, 0.14111445671557374),
+    ((3, 0.1, 0.9, 0.8, 10.0, 1.0), True, 0.22452253602665495),
+    ((2, 0.2, 0.7, 0.5, 0.3, 1.5), False, 0.1476532576076338),
+])
+def test_D_fe_assembly_unchanged(args, a2, recorded):
+    """D_fe as the element-by-element assembly (masked bincounts over every (c, mu, w)
+    point) gave it: the faster assembly only reorders sums (measured <= 5e-14)."""
+    assert D_fe(*args, a2_correction=a2) == pytest.approx(recorded, rel=1e-12)

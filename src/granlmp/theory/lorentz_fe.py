@@ -78,23 +78,8 @@ def _fe_system(
     cp = np.sqrt(rho2 + cpz**2)
     cosang = (rho2 + cz * cpz) / np.maximum(C * cp, 1e-300)
     # hats at c (trial B_p and loss test B_q): element el has nodes el, el+1
-    t = ((c - left[el]) / dc)[:, None, None] * np.ones_like(W)
-    el3 = np.broadcast_to(el[:, None, None], W.shape)
-    # hats at c'
-    jp = np.floor(cp / dc).astype(np.int64)
-    tp = cp / dc - jp
-    M = np.zeros((nn, nn))
-
-    def add(qn: np.ndarray, pn: np.ndarray, val: np.ndarray) -> None:
-        ok = (qn >= 1) & (qn <= nn) & (pn >= 1) & (pn <= nn)
-        idx = (qn[ok] - 1) * nn + (pn[ok] - 1)
-        M.ravel()[:] += np.bincount(idx, weights=val[ok], minlength=nn * nn)
-
-    for pn, bp in ((el3, 1.0 - t), (el3 + 1, t)):
-        for qn, bq in ((jp, 1.0 - tp), (jp + 1, tp)):
-            add(qn, pn, W * bp * cosang * bq)
-        for qn, bq in ((el3, 1.0 - t), (el3 + 1, t)):
-            add(qn, pn, -W * bp * bq)
+    t = ((c - left[el]) / dc)[:, None, None]
+    M = _collision_matrix(W, cosang, t, el[:, None, None], cp / dc, n_el)
     # cooling term (zeta/2) Omega_d int c^d B_p B_q' dc and source / moment vectors
     w1 = wc * c**dim * solid_angle(dim)
     tt = (c - left[el]) / dc
@@ -115,6 +100,32 @@ def _fe_system(
                 idx, weights=(0.5 * zeta * w1 * bp * dq)[ok], minlength=nn * nn
             )
     return M, b, mom
+
+
+def _collision_matrix(W: np.ndarray, cosang: np.ndarray, t: np.ndarray, el: np.ndarray,
+                      cp_dc: np.ndarray, n_el: int) -> np.ndarray:
+    """The collision part of M_qp on the interior nodes 1..n_el-1: gain at c' (hats of
+    cp_dc = |c'|/dc), loss at c (element ``el``, local coordinate ``t``), weights ``W``."""
+    nn = n_el - 1
+    side = n_el + 1  # nodes 0..n_el; a c' beyond the grid lands on the dropped node n_el
+    jp = np.floor(cp_dc).astype(np.int64)
+    tp = cp_dc - jp
+    gain = (np.minimum(jp, n_el), 1.0 - tp), (np.minimum(jp + 1, n_el), tp)
+    loss = (el, 1.0 - t), (el + 1, t)
+    # the loss hats depend on c alone: its weights summed over the directions and w first
+    ws = -W.sum(axis=(1, 2))
+    M = np.zeros((side, side))
+    # one bincount per (test, trial) pair of hats; the boundary nodes' rows and columns
+    # are dropped after
+    for pn, bp in loss:
+        wbc = W * bp * cosang
+        for qn, bq in gain:
+            M += np.bincount((qn * side + pn).ravel(), weights=(wbc * bq).ravel(),
+                             minlength=side * side).reshape(side, side)
+        for qn, bq in loss:
+            M += np.bincount((qn * side + pn).ravel(), weights=(ws * (bp * bq).ravel()),
+                             minlength=side * side).reshape(side, side)
+    return np.ascontiguousarray(M[1:nn + 1, 1:nn + 1])
 
 
 @packing_fraction_keyword
