@@ -151,3 +151,14 @@ def test_every_bar_goes_through_the_helper():
             if any(n == "tqdm" or n.startswith("tqdm.") for n in names):
                 users.append(path.relative_to(root).as_posix())
     assert users == ["progress.py"]
+
+
+def test_a_disabled_bar_counts_and_imports_no_tqdm():
+    """--quiet / --json runs import no tqdm (0.02 s of every run); the bar still counts."""
+    code = ("import sys\nfrom granlmp.progress import progress_bar\n"
+            "with progress_bar(5, desc='x', initial=1, enabled=False) as bar:\n"
+            "    bar.update(2, note='done')\n"
+            "assert (bar.n, bar.total, bar.disable) == (3, 5, True)\n"
+            "assert 'tqdm' not in sys.modules, 'tqdm imported'\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr

@@ -128,6 +128,27 @@ class _Bar:
         self.close()
 
 
+class _Off:
+    """The bar of ``enabled=False``: counts, draws nothing (as a disabled tqdm bar)."""
+
+    disable = True
+
+    def __init__(self, total: int, initial: int = 0) -> None:
+        self.total, self.n = int(total), int(initial)
+
+    def update(self, n: int = 1, note: str | None = None) -> None:
+        self.n += n
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self) -> _Off:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
 def progress_bar(total: int, *, desc: str, initial: int = 0, unit: str = "it",
                  enabled: bool = True, file: IO[str] | None = None) -> Any:
     """Progress over ``total`` steps: a tqdm bar on a live stream, :class:`LogLines` on
@@ -137,11 +158,11 @@ def progress_bar(total: int, *, desc: str, initial: int = 0, unit: str = "it",
     counts). The returned object has ``update(n=1, note=None)``, ``close`` and the context
     protocol; ``note`` names what just finished and its headline number.
     """
+    if not enabled:  # nothing is drawn: no tqdm import (0.02 s of every quiet run)
+        return _Off(total, initial)
     from tqdm.auto import tqdm
 
     stream = sys.stderr if file is None else file
-    live = interactive(stream)
-    if enabled and not live:
+    if not interactive(stream):
         return LogLines(total, desc=desc, initial=initial, unit=unit, file=stream)
-    return _Bar(tqdm(total=total, initial=initial, desc=desc, unit=unit, file=stream,
-                     disable=not (enabled and live)))
+    return _Bar(tqdm(total=total, initial=initial, desc=desc, unit=unit, file=stream))
