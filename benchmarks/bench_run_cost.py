@@ -12,7 +12,7 @@ second run on, :mod:`granlmp.theory.table_cache`).
 
 ``--phases`` splits one run of each Scene (per source tree) into its parts instead, in one
 child process timed with ``time.process_time``: the imports of a run, the engine (with
-its checkpoint writes) and its own ``cpu_s``, the trajectory files, the analysis, the
+its checkpoint writes, as ``granlmp run`` asks for them) and its own ``cpu_s``, the trajectory files, the analysis, the
 summary (theory table, error budget, homogeneity) and the plots.
 
 Scenes: ``--scene FILE`` (repeatable), ``--demo`` (the eight planned states of ``granlmp
@@ -104,7 +104,9 @@ from granlmp.workflow.summary import summarize
 sc, out = Scene.load(sys.argv[1], warn=False), Path(sys.argv[2])
 out.mkdir(parents=True, exist_ok=True)
 c = clock()
-trs = [run_engine("edmd", sc, replica=k, progress=False, checkpoint=out / f"ck{k}.npz")
+# what granlmp run passes (no checkpoint of a finished replica), where the tree has it
+kw = getattr(wr, "_final_checkpoint_kw", lambda engine, root: {})("edmd", True)
+trs = [run_engine("edmd", sc, replica=k, progress=False, checkpoint=out / f"ck{k}.npz", **kw)
        for k in range(sc.n_replicas)]
 t["engine_with_checkpoints"] = clock() - c
 t["engine_cpu_s"] = sum(tr.meta["cpu_s"] for tr in trs)
