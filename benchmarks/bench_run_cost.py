@@ -12,8 +12,8 @@ second run on, :mod:`granlmp.theory.table_cache`).
 
 ``--phases`` splits one run of each Scene (per source tree) into its parts instead, in one
 child process timed with ``time.process_time``: the imports of a run, the engine (with
-its checkpoint writes, as ``granlmp run`` asks for them) and its own ``cpu_s``, the trajectory files, the analysis, the
-summary (theory table, error budget, homogeneity) and the plots.
+the checkpoint writes ``granlmp run`` asks for) and its own ``cpu_s``, the trajectory
+files, the analysis, the summary (theory table, error budget, homogeneity) and the plots.
 
 Scenes: ``--scene FILE`` (repeatable), ``--demo`` (the eight planned states of ``granlmp
 demo``), default the planned 2% Scene at packing 0.1, alpha 0.8 (``granlmp plan --dim 3
