@@ -10,6 +10,11 @@ results file (summed over replicas), disk is every file the run wrote.
 is computed as in the first run of a state (by default the user's cache serves it from the
 second run on, :mod:`granlmp.theory.table_cache`).
 
+In an environment with ``PYTHONDONTWRITEBYTECODE`` set (and a source tree without
+``__pycache__``) every run compiles granlmp's modules again (about 0.08 CPU s);
+``--pyc`` keeps the compiled modules in a temporary folder, as an installed package has
+them.
+
 ``--phases`` splits one run of each Scene (per source tree) into its parts instead, in one
 child process timed with ``time.process_time``: the imports of a run, the engine (with
 the checkpoint writes ``granlmp run`` asks for) and its own ``cpu_s``, the trajectory
@@ -60,12 +65,20 @@ def _children_cpu() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
+#: with ``--pyc``: the children's bytecode folder (PYTHONPYCACHEPREFIX), kept for the run
+PYCACHE: str | None = None
+
+
 def _env(src: Path, tmp: str, cold: bool) -> dict[str, str]:
     """The child's environment: ``src`` first on the path; with ``cold`` an empty cache
-    folder (no theory table of an earlier run, :mod:`granlmp.theory.table_cache`)."""
+    folder (no theory table of an earlier run, :mod:`granlmp.theory.table_cache`); with
+    ``--pyc`` compiled modules kept in :data:`PYCACHE`, as an installed package has them."""
     env = {**os.environ, "PYTHONPATH": str(src)}
     if cold:
         env["GRANLMP_CACHE_DIR"] = str(Path(tmp) / "cache")
+    if PYCACHE is not None:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = PYCACHE
     return env
 
 
@@ -172,6 +185,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", action="store_true", help="one JSON object per row")
     ap.add_argument("--cold-cache", action="store_true", help="every run with an empty "
                     "GRANLMP_CACHE_DIR (the theory table computed, as in a first run)")
+    ap.add_argument("--pyc", action="store_true", help="keep the children's compiled "
+                    "modules (PYTHONPYCACHEPREFIX in a temporary folder; one untimed run "
+                    "per Scene and tree first), as an installed package has them")
     a = ap.parse_args(argv)
     if a.repeat < 1:
         print("--repeat must be at least 1", file=sys.stderr)
@@ -179,15 +195,22 @@ def main(argv: list[str] | None = None) -> int:
     srcs = [Path(s).resolve() for s in (a.src or [ROOT / "src"])]
     extra = ["--plots"] if a.plots else []
     with tempfile.TemporaryDirectory() as tmp:
+        if a.pyc:
+            global PYCACHE
+            PYCACHE = str(Path(tmp) / "pycache")
         if a.phases:
             for scene in scenes(a, Path(tmp)):
                 for s in srcs:
+                    if a.pyc:  # compiles what the run imports
+                        phases(scene, s, a.cold_cache)
                     cpu = phases(scene, s, a.cold_cache)
                     print(json.dumps({"scene": scene.name, "src": str(s), **cpu}))
             return 0
         rows = []
         for scene in scenes(a, Path(tmp)):
             runs: dict[Path, list[Cost]] = {s: [] for s in srcs}
+            for s in srcs if a.pyc else []:  # compiles what the run imports
+                run_once(scene, s, extra, a.cold_cache)
             for _ in range(a.repeat):
                 for s in srcs:  # alternating, side by side
                     runs[s].append(run_once(scene, s, extra, a.cold_cache))
