@@ -87,3 +87,20 @@ def test_unwritable_cache_still_gives_the_table(monkeypatch: pytest.MonkeyPatch,
     blocker.write_text("")
     monkeypatch.setenv("GRANLMP_CACHE_DIR", str(blocker))  # a file where the folder goes
     assert _bits(cached_theory_table(*ORDINARY)) == _bits(theory_table(*ORDINARY))
+
+
+def test_computed_reads_no_cache(monkeypatch: pytest.MonkeyPatch):
+    """The cost model's probes time a first run: inside computed() the table is solved."""
+    cached_theory_table(*ORDINARY)
+    calls = []
+
+    def counted(*args: object) -> dict[str, float]:
+        calls.append(args)
+        return theory_table(*args)
+
+    monkeypatch.setattr(table_cache, "theory_table", counted)
+    with table_cache.computed():
+        tab = cached_theory_table(*ORDINARY)
+    assert calls == [ORDINARY] and _bits(tab) == _bits(theory_table(*ORDINARY))
+    cached_theory_table(*ORDINARY)
+    assert len(calls) == 1  # outside the block the cache serves it again

@@ -21,10 +21,12 @@ True
 from __future__ import annotations
 
 import builtins
+import contextlib
 import functools
 import hashlib
 import json
 import warnings
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -33,10 +35,24 @@ from granlmp.io import atomic_write_text, cache_dir
 
 from .table import theory_table
 
-__all__ = ["cached_theory_table", "theory_cache_path", "CACHE_SUBDIR"]
+__all__ = ["cached_theory_table", "computed", "theory_cache_path", "CACHE_SUBDIR"]
 
 #: the folder under :func:`granlmp.io.cache_dir` that holds one file per state
 CACHE_SUBDIR = "theory"
+#: inside :func:`computed`: every call computes the table
+_FRESH = False
+
+
+@contextlib.contextmanager
+def computed() -> Iterator[None]:
+    """Within the block every call computes the table, reading no cache (what the cost
+    model's probes time: the first run of a state)."""
+    global _FRESH
+    old, _FRESH = _FRESH, True
+    try:
+        yield
+    finally:
+        _FRESH = old
 
 
 @functools.lru_cache(maxsize=1)
@@ -118,7 +134,8 @@ def cached_theory_table(dim: int, packing_fraction: float, alpha: float,
                         size_ratio: float = 1.0) -> dict[str, float]:
     """:func:`theory_table` with the same positional arguments, from the cache when it
     holds them (a fresh dict each call; the table's warnings are given again)."""
-    table, caught = _cached((dim, packing_fraction, alpha, alpha0, mass_ratio, size_ratio))
+    args = (dim, packing_fraction, alpha, alpha0, mass_ratio, size_ratio)
+    table, caught = _compute(args) if _FRESH else _cached(args)
     for message, category in caught:
         warnings.warn(message, _category(category), stacklevel=2)
     return dict(table)

@@ -182,6 +182,7 @@ def _probe_post(scenes: list[Scene], engine: str, tmp: Path) -> tuple[list[float
     without plots (what the run does by default). An untimed first run loads the analysis
     modules, whose import is start-up, not per-run work; the theory table is computed
     afresh for each probe, as once in every run."""
+    from granlmp.theory.table_cache import computed
     from granlmp.workflow import summary
     from granlmp.workflow.run import run_scene
 
@@ -191,7 +192,9 @@ def _probe_post(scenes: list[Scene], engine: str, tmp: Path) -> tuple[list[float
     for k, sc in enumerate(scenes):
         summary._theory.cache_clear()
         c = time.process_time()
-        res = run_scene(sc, engine, tmp / str(k), force=True, progress=False, plots=False)
+        with computed():  # not from the theory cache: a planned state's first run
+            res = run_scene(sc, engine, tmp / str(k), force=True, progress=False,
+                            plots=False)
         total = time.process_time() - c
         cpu.append(float(res.cpu_s) / sc.n_replicas)
         post.append(max(0.0, total - float(res.cpu_s)))
