@@ -145,3 +145,22 @@ def test_lammps_tools_bad_scene_exit_2_naming_the_field(tmp_path, action, text, 
     r = _cli(tmp_path, "lammps", action, "s.toml", "-o", "s.in")
     _assert_exit_2(r, field)
     assert not (tmp_path / "s.in").exists()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's mallopt")
+def test_run_keeps_freed_memory_in_the_heap():
+    """After keep_freed_memory (what granlmp run calls first), growing arrays of 8-20 MB
+    reuse the freed heap instead of faulting in fresh pages (measured 3.2k against 13.7k
+    minor faults for 30 of them)."""
+    code = ("import resource, sys, numpy as np\n"
+            "from granlmp.cli import keep_freed_memory\n"
+            "if sys.argv[1] == '1':\n    keep_freed_memory()\n"
+            "f0 = resource.getrusage(resource.RUSAGE_SELF).ru_minflt\n"
+            "for i in range(30):\n    a = np.ones(1_000_000 + 50_000 * i); del a\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - f0)\n")
+    faults = []
+    for kept in ("0", "1"):
+        r = subprocess.run([sys.executable, "-c", code, kept], capture_output=True, text=True)
+        assert r.returncode == 0, r.stderr
+        faults.append(int(r.stdout))
+    assert faults[1] < 0.5 * faults[0], faults

@@ -109,9 +109,28 @@ def _default_out(scene_path: str) -> Path:
     return Path("runs") / Path(scene_path).stem
 
 
+def keep_freed_memory() -> None:
+    """glibc: keep freed blocks of up to 32 MB in the heap instead of unmapping them. The
+    analysis allocates and frees arrays of a few MB per replica; unmapped, each comes back
+    as fresh pages to fault in (about 0.1 CPU s of a planned run, for a few MB more peak
+    memory). Nothing elsewhere (not Linux, or no mallopt)."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        mallopt = ctypes.CDLL(None).mallopt
+    except (OSError, AttributeError):
+        return
+    # both: a fixed mmap threshold alone stops the heap's growth being kept (more faults)
+    mallopt(-1, 128 << 20)  # M_TRIM_THRESHOLD
+    mallopt(-3, 32 << 20)  # M_MMAP_THRESHOLD, glibc's largest on 64 bits
+
+
 def cmd_run(a: argparse.Namespace) -> int:
     from granlmp.workflow.run import run_scene
 
+    keep_freed_memory()  # a short process that reuses its large arrays
     scene = _load_scene(a.scene)
     if a.hard_sphere_limit and get_engine(a.engine).hard_spheres:
         raise CliError(f"--hard-sphere-limit: only for soft-sphere engines such as --engine "
