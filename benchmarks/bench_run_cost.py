@@ -111,6 +111,8 @@ from granlmp.scene import Scene
 from granlmp.workflow import run as wr
 import granlmp.edmd.engine
 t = {"imports": clock() - c0}
+import granlmp.cli as cli
+getattr(cli, "keep_freed_memory", lambda: None)()  # what granlmp run does, where it does
 from granlmp.analysis import DiffusionAnalysis
 from granlmp.engines import run_engine
 from granlmp.workflow.summary import summarize
