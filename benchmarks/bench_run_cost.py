@@ -6,10 +6,19 @@ process (a fresh interpreter, so imports count), once per source tree given with
 time (``resource.getrusage(RUSAGE_CHILDREN)``), the engine's is the ``cpu_s`` of its
 results file (summed over replicas), disk is every file the run wrote.
 
+``--cold-cache`` gives every run an empty ``GRANLMP_CACHE_DIR``, so that the theory table
+is computed as in the first run of a state (by default the user's cache serves it from the
+second run on, :mod:`granlmp.theory.table_cache`).
+
+In an environment with ``PYTHONDONTWRITEBYTECODE`` set (and a source tree without
+``__pycache__``) every run compiles granlmp's modules again (about 0.08 CPU s);
+``--pyc`` keeps the compiled modules in a temporary folder, as an installed package has
+them.
+
 ``--phases`` splits one run of each Scene (per source tree) into its parts instead, in one
 child process timed with ``time.process_time``: the imports of a run, the engine (with
-its checkpoint writes) and its own ``cpu_s``, the trajectory files, the analysis, the
-summary (theory table, error budget, homogeneity) and the plots.
+the checkpoint writes ``granlmp run`` asks for) and its own ``cpu_s``, the trajectory
+files, the analysis, the summary (theory table, error budget, homogeneity) and the plots.
 
 Scenes: ``--scene FILE`` (repeatable), ``--demo`` (the eight planned states of ``granlmp
 demo``), default the planned 2% Scene at packing 0.1, alpha 0.8 (``granlmp plan --dim 3
@@ -56,10 +65,27 @@ def _children_cpu() -> float:
     return ru.ru_utime + ru.ru_stime
 
 
-def run_once(scene: Path, src: Path, extra: list[str]) -> Cost:
-    """One ``granlmp run`` of ``scene`` with the package under ``src``, in a fresh folder."""
+#: with ``--pyc``: the children's bytecode folder (PYTHONPYCACHEPREFIX), kept for the run
+PYCACHE: str | None = None
+
+
+def _env(src: Path, tmp: str, cold: bool) -> dict[str, str]:
+    """The child's environment: ``src`` first on the path; with ``cold`` an empty cache
+    folder (no theory table of an earlier run, :mod:`granlmp.theory.table_cache`); with
+    ``--pyc`` compiled modules kept in :data:`PYCACHE`, as an installed package has them."""
     env = {**os.environ, "PYTHONPATH": str(src)}
+    if cold:
+        env["GRANLMP_CACHE_DIR"] = str(Path(tmp) / "cache")
+    if PYCACHE is not None:
+        env.pop("PYTHONDONTWRITEBYTECODE", None)
+        env["PYTHONPYCACHEPREFIX"] = PYCACHE
+    return env
+
+
+def run_once(scene: Path, src: Path, extra: list[str], cold: bool = False) -> Cost:
+    """One ``granlmp run`` of ``scene`` with the package under ``src``, in a fresh folder."""
     with tempfile.TemporaryDirectory() as tmp:
+        env = _env(src, tmp, cold)
         out = Path(tmp) / "out"
         before = _children_cpu()
         r = subprocess.run([sys.executable, "-m", "granlmp", "run", str(scene), "--out",
@@ -85,13 +111,17 @@ from granlmp.scene import Scene
 from granlmp.workflow import run as wr
 import granlmp.edmd.engine
 t = {"imports": clock() - c0}
+import granlmp.cli as cli
+getattr(cli, "keep_freed_memory", lambda: None)()  # what granlmp run does, where it does
 from granlmp.analysis import DiffusionAnalysis
 from granlmp.engines import run_engine
 from granlmp.workflow.summary import summarize
 sc, out = Scene.load(sys.argv[1], warn=False), Path(sys.argv[2])
 out.mkdir(parents=True, exist_ok=True)
 c = clock()
-trs = [run_engine("edmd", sc, replica=k, progress=False, checkpoint=out / f"ck{k}.npz")
+# what granlmp run passes (no checkpoint of a finished replica), where the tree has it
+kw = getattr(wr, "_final_checkpoint_kw", lambda engine, root: {})("edmd", True)
+trs = [run_engine("edmd", sc, replica=k, progress=False, checkpoint=out / f"ck{k}.npz", **kw)
        for k in range(sc.n_replicas)]
 t["engine_with_checkpoints"] = clock() - c
 t["engine_cpu_s"] = sum(tr.meta["cpu_s"] for tr in trs)
@@ -113,10 +143,10 @@ print(json.dumps(t))
 """
 
 
-def phases(scene: Path, src: Path) -> dict[str, float]:
+def phases(scene: Path, src: Path, cold: bool = False) -> dict[str, float]:
     """CPU seconds of each part of one run of ``scene`` (see ``PHASES``)."""
-    env = {**os.environ, "PYTHONPATH": str(src)}
     with tempfile.TemporaryDirectory() as tmp:
+        env = _env(src, tmp, cold)
         r = subprocess.run([sys.executable, "-c", PHASES, str(scene), tmp], env=env,
                            capture_output=True, text=True)
     if r.returncode != 0:
@@ -155,6 +185,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--plots", action="store_true", help="pass --plots to granlmp run")
     ap.add_argument("--phases", action="store_true", help="CPU of each part of one run")
     ap.add_argument("--json", action="store_true", help="one JSON object per row")
+    ap.add_argument("--cold-cache", action="store_true", help="every run with an empty "
+                    "GRANLMP_CACHE_DIR (the theory table computed, as in a first run)")
+    ap.add_argument("--pyc", action="store_true", help="keep the children's compiled "
+                    "modules (PYTHONPYCACHEPREFIX in a temporary folder; one untimed run "
+                    "per Scene and tree first), as an installed package has them")
     a = ap.parse_args(argv)
     if a.repeat < 1:
         print("--repeat must be at least 1", file=sys.stderr)
@@ -162,17 +197,25 @@ def main(argv: list[str] | None = None) -> int:
     srcs = [Path(s).resolve() for s in (a.src or [ROOT / "src"])]
     extra = ["--plots"] if a.plots else []
     with tempfile.TemporaryDirectory() as tmp:
+        if a.pyc:
+            global PYCACHE
+            PYCACHE = str(Path(tmp) / "pycache")
         if a.phases:
             for scene in scenes(a, Path(tmp)):
                 for s in srcs:
-                    print(json.dumps({"scene": scene.name, "src": str(s), **phases(scene, s)}))
+                    if a.pyc:  # compiles what the run imports
+                        phases(scene, s, a.cold_cache)
+                    cpu = phases(scene, s, a.cold_cache)
+                    print(json.dumps({"scene": scene.name, "src": str(s), **cpu}))
             return 0
         rows = []
         for scene in scenes(a, Path(tmp)):
             runs: dict[Path, list[Cost]] = {s: [] for s in srcs}
+            for s in srcs if a.pyc else []:  # compiles what the run imports
+                run_once(scene, s, extra, a.cold_cache)
             for _ in range(a.repeat):
                 for s in srcs:  # alternating, side by side
-                    runs[s].append(run_once(scene, s, extra))
+                    runs[s].append(run_once(scene, s, extra, a.cold_cache))
             for s, cs in runs.items():
                 rows.append(Cost(scene.name, str(s), median(c.run_cpu_s for c in cs),
                                  median(c.engine_cpu_s for c in cs),

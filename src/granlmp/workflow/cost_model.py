@@ -45,7 +45,6 @@ from __future__ import annotations
 import datetime
 import json
 import math
-import os
 import platform
 import time
 from dataclasses import asdict, dataclass
@@ -57,22 +56,13 @@ import numpy as np
 from granlmp._version import __version__
 from granlmp.edmd.seam import collisions_per_unit_s  # noqa: F401 - re-exported
 from granlmp.engines import CostProbe, get_engine
-from granlmp.io import atomic_write_text
+from granlmp.io import atomic_write_text, cache_dir  # cache_dir: re-exported for the planner
 from granlmp.scene import Scene
 
 CACHE_FILE = "cost_model.json"
 #: the layout and meaning of the cached coefficients: 2 = the event-driven cell-grid term
 #: and post-processing without plots (a cache of another version is recalibrated)
 MODEL_VERSION = 2
-
-
-def cache_dir() -> Path:
-    """Where the planner keeps its calibrations: $GRANLMP_CACHE_DIR, else the XDG cache."""
-    env = os.environ.get("GRANLMP_CACHE_DIR")
-    if env:
-        return Path(env)
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    return (Path(xdg) if xdg else Path.home() / ".cache") / "granlmp"
 
 
 def cpu_model() -> str:
@@ -192,6 +182,7 @@ def _probe_post(scenes: list[Scene], engine: str, tmp: Path) -> tuple[list[float
     without plots (what the run does by default). An untimed first run loads the analysis
     modules, whose import is start-up, not per-run work; the theory table is computed
     afresh for each probe, as once in every run."""
+    from granlmp.theory.table_cache import computed
     from granlmp.workflow import summary
     from granlmp.workflow.run import run_scene
 
@@ -201,7 +192,9 @@ def _probe_post(scenes: list[Scene], engine: str, tmp: Path) -> tuple[list[float
     for k, sc in enumerate(scenes):
         summary._theory.cache_clear()
         c = time.process_time()
-        res = run_scene(sc, engine, tmp / str(k), force=True, progress=False, plots=False)
+        with computed():  # not from the theory cache: a planned state's first run
+            res = run_scene(sc, engine, tmp / str(k), force=True, progress=False,
+                            plots=False)
         total = time.process_time() - c
         cpu.append(float(res.cpu_s) / sc.n_replicas)
         post.append(max(0.0, total - float(res.cpu_s)))
