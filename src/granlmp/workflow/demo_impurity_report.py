@@ -408,8 +408,7 @@ def _notes(study: Study) -> list[str]:
         skipped = [f"{sp.state.name} ({sp.skipped[e].split(': ', 1)[-1]})"
                    for sp in study.plans if e in sp.skipped]
         if skipped:
-            out.append(f"- {e} did not run {len(skipped)} state(s), whose smallest run "
-                       f"does not fit the CPU budget: {'; '.join(skipped)}.")
+            out.append(f"- {e} did not run {len(skipped)} state(s): {'; '.join(skipped)}.")
     failures: dict[str, list[str]] = {}
     for (st, e), row in study.rows.items():
         if not row.ok:
