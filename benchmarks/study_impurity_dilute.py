@@ -345,7 +345,7 @@ def figure(results: list[dict[str, Any]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8 + 0.04 * len(results)))
     x = np.arange(len(results))
     panels = ((axes[0], "phi", (("phi_318", "Eq. 3.18", "o"), ("phi_cum", "cumulant", "s"))),
               (axes[1], "D", (("D_1", "first Sonine", "o"), ("D_2", "second Sonine", "^"),
@@ -357,7 +357,7 @@ def figure(results: list[dict[str, Any]], path: Path) -> None:
             ax.errorbar(x + 0.1 * (k - len(cols) / 2), y[:, 0], y[:, 1], fmt=mk,
                         label=f"measured / {label}", ms=4, capsize=2)
         ax.axhline(1.0, color="k", lw=0.8)
-        ax.set_xticks(x, [r["point"] for r in results], rotation=30, fontsize=7)
+        ax.set_xticks(x, [r["point"] for r in results], rotation=90, fontsize=6)
         ax.set_ylabel(f"{q} measured / theory (eta -> 0)")
         ax.legend(fontsize=7)
     fig.tight_layout()
