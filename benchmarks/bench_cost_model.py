@@ -73,7 +73,7 @@ def fresh_run(scene_file: Path, out: Path) -> float:
 def measure(dim: int, eta: float, a: argparse.Namespace, tmp: Path) -> Row:
     """Predicted and achieved CPU of one state (see the module docstring)."""
     from granlmp.scene import Scene
-    from granlmp.workflow import summary
+    from granlmp.theory.table_cache import computed
     from granlmp.workflow.cost_model import cost_model
     from granlmp.workflow.run import run_scene
 
@@ -84,9 +84,9 @@ def measure(dim: int, eta: float, a: argparse.Namespace, tmp: Path) -> Row:
     tag = f"d{dim}_eta{eta:g}"
     run_scene(sc.replace(n_replicas=1, s_max=2.0), "edmd", tmp / f"{tag}_warm", force=True,
               progress=False)
-    summary._theory.cache_clear()
     c = time.process_time()
-    res = run_scene(sc, "edmd", tmp / tag, force=True, progress=False, plots=False)
+    with computed():  # the theory table of a first run, as the model predicts
+        res = run_scene(sc, "edmd", tmp / tag, force=True, progress=False, plots=False)
     total = time.process_time() - c
     scene_file = tmp / f"{tag}.toml"
     sc.save(scene_file)
@@ -97,7 +97,7 @@ def measure(dim: int, eta: float, a: argparse.Namespace, tmp: Path) -> Row:
 
 def plans(tmp: Path) -> None:
     """Predicted against achieved error and CPU of the slow plan check's states."""
-    from granlmp.workflow import summary
+    from granlmp.theory.table_cache import computed
     from granlmp.workflow.plan import PlanRules, plan
     from granlmp.workflow.run import run_scene
 
@@ -108,9 +108,9 @@ def plans(tmp: Path) -> None:
     for eta, alpha, rule in ((0.1, 0.9, "term"), (0.25, 0.7, "cap"), (0.25, 0.7, "term")):
         rules = PlanRules(n_max=250, min_replicas=32, probe_replicas=32, box_rule=rule)
         p = plan(3, eta, alpha, target_error=0.2, rules=rules)
-        summary._theory.cache_clear()
         c = time.process_time()
-        res = run_scene(p.scene, p.engine, tmp / f"plan{eta}{rule}", progress=False)
+        with computed():
+            res = run_scene(p.scene, p.engine, tmp / f"plan{eta}{rule}", progress=False)
         run_s = time.process_time() - c
         got, pc = res["error_budget"], p.cost[p.engine]
         print(f"| {eta:g}, {alpha:g} | {rule} | {p.scene.n_particles}, {p.scene.n_replicas} | "

@@ -118,16 +118,16 @@ def test_a_cache_of_another_model_version_is_recalibrated(tmp_path, monkeypatch)
 def test_predicted_cpu_within_3x_of_the_run(dim, eta, n, tmp_path, monkeypatch):
     """Engine and post-processing CPU (process time, so another job's load does not enter
     except through the caches) of a fresh calibration against a run, within a factor 3."""
-    from granlmp.workflow import summary
+    from granlmp.theory.table_cache import computed
     from granlmp.workflow.cost_model import cost_model
     from granlmp.workflow.run import run_scene
 
     monkeypatch.setenv("GRANLMP_CACHE_DIR", str(tmp_path / "cache"))
     sc = _scene(dim, eta, n, n_replicas=4, s_max=10.0, seed=11)
     pred = cost_model("edmd", dim).predict(sc)
-    summary._theory.cache_clear()
     c = time.process_time()
-    res = run_scene(sc, "edmd", tmp_path / "run", progress=False, plots=False)
+    with computed():  # the theory table of a first run, as the model predicts
+        res = run_scene(sc, "edmd", tmp_path / "run", progress=False, plots=False)
     total = time.process_time() - c
     engine, post = float(res.cpu_s), total - float(res.cpu_s)
     assert 1 / 3 < engine / pred.engine_s < 3, (engine, pred.engine_s)

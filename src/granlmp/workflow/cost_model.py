@@ -183,14 +183,12 @@ def _probe_post(scenes: list[Scene], engine: str, tmp: Path) -> tuple[list[float
     modules, whose import is start-up, not per-run work; the theory table is computed
     afresh for each probe, as once in every run."""
     from granlmp.theory.table_cache import computed
-    from granlmp.workflow import summary
     from granlmp.workflow.run import run_scene
 
     run_scene(scenes[0].replace(s_max=2.0, n_replicas=1), engine, tmp / "warm-up",
               force=True, progress=False, plots=False)
     cpu, post = [], []
     for k, sc in enumerate(scenes):
-        summary._theory.cache_clear()
         c = time.process_time()
         with computed():  # not from the theory cache: a planned state's first run
             res = run_scene(sc, engine, tmp / str(k), force=True, progress=False,

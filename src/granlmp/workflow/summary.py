@@ -33,20 +33,14 @@ RESULT_KEYS = (
 )
 
 
-@functools.lru_cache(maxsize=256)
-def _theory(dim: int, eta: float, alpha: float, alpha0: float, mass_ratio: float,
-            size_ratio: float) -> dict[str, float]:
-    # on disk across runs too: the finite-element D* costs as much as a planned engine run
+def scene_theory(scene: Scene) -> dict[str, float]:
+    """The closed-form theory table (granlmp.theory) for a Scene's physics, a fresh dict
+    (cached in the process and on disk, :mod:`granlmp.theory.table_cache`: the
+    finite-element D* costs as much as a planned engine run)."""
     from granlmp.theory.table_cache import cached_theory_table
 
-    return cached_theory_table(dim, eta, alpha, alpha0, mass_ratio, size_ratio)
-
-
-def scene_theory(scene: Scene) -> dict[str, float]:
-    """The closed-form theory table (granlmp.theory) for a Scene's physics (cached in the
-    process and on disk, :mod:`granlmp.theory.table_cache`)."""
-    return dict(_theory(scene.dim, scene.packing_fraction, scene.alpha, scene.alpha0,
-                        scene.mass_ratio, scene.size_ratio))
+    return cached_theory_table(scene.dim, scene.packing_fraction, scene.alpha, scene.alpha0,
+                               scene.mass_ratio, scene.size_ratio)
 
 
 def softness_bias(scene: Scene, engine: str) -> float | None:
