@@ -358,8 +358,19 @@ def box_term_uncertainty(dim: int, packing_fraction: float, alpha: float, D_star
     Each coefficient is moved by its relative uncertainty (``TRANSPORT_UNCERTAINTY``; for
     zeta also |3 a2/16|, the first Sonine correction; ``rel_D`` overrides the D one, e.g.
     the run's statistical error when D* is measured) and the changes are added in
-    quadrature. ``inf`` when a moved coefficient puts the box above L_shear.
+    quadrature. ``inf`` when a moved coefficient puts the box above L_shear. Memoized: a
+    run's summary asks for the same term from the budget, the box correction and the
+    tracer-limit fraction (seven mode sums, about 50 ms, each time).
     """
+    win = None if window is None else (float(window[0]), float(window[1]))
+    return _box_term_uncertainty(dim, packing_fraction, alpha, D_star, L, win, ds, L_ref,
+                                 rel_D)
+
+
+@functools.lru_cache(maxsize=128)
+def _box_term_uncertainty(dim: int, packing_fraction: float, alpha: float, D_star: float,
+                          L: float, window: tuple[float, float] | None, ds: float,
+                          L_ref: float | None, rel_D: float | None) -> tuple[float, float]:
     from .hcs import a2
 
     def term(eta_s: float = 1.0, zeta_s: float = 1.0, d_s: float = 1.0) -> float:
