@@ -161,9 +161,7 @@ def _run_cost(sp: StatePlan, engine: str, b: int) -> float:
     """Predicted CPU s of ``engine`` on ``sp`` with ``b`` replicas (the plan's cost model:
     engine CPU per replica, analysis apart)."""
     assert sp.plan is not None
-    c = sp.plan.cost.get(engine)
-    if c is None:
-        return 0.0
+    c = sp.plan.cost[engine]
     return c.engine_s / sp.plan.scene.n_replicas * b + c.analysis_s
 
 
@@ -175,34 +173,30 @@ def _share(plans: list[StatePlan], engine: str, budget_s: float, min_replicas: i
     runs as planned, one whose smallest run costs more runs that, and the others split
     the rest equally, each cut to the replicas its share pays for. Returns the predicted
     CPU s spent."""
-    def planned(sp: StatePlan) -> int:
-        assert sp.plan is not None
-        return sp.plan.scene.n_replicas
-
+    smallest = {id(sp): min(min_replicas, sp.plan.scene.n_replicas)  # type: ignore[union-attr]
+                for sp in plans}
+    least = {id(sp): _run_cost(sp, engine, smallest[id(sp)]) for sp in plans}
+    most = {id(sp): _run_cost(sp, engine, sp.plan.scene.n_replicas)  # type: ignore[union-attr]
+            for sp in plans}
     chosen, spent = [], 0.0
-    for sp in sorted(plans, key=lambda sp: _run_cost(sp, engine, min(min_replicas,
-                                                                       planned(sp)))):
-        b = min(min_replicas, planned(sp))
-        c = _run_cost(sp, engine, b)
-        if spent + c <= budget_s:
+    for sp in sorted(plans, key=lambda sp: least[id(sp)]):
+        if spent + least[id(sp)] <= budget_s:
             chosen.append(sp)
-            spent += c
+            spent += least[id(sp)]
         else:
-            sp.skipped[engine] = (f"not run: {b} replicas are predicted at {c:.3g} CPU s, "
-                                  "beyond the study's CPU budget")
+            sp.skipped[engine] = (f"not run: {smallest[id(sp)]} replicas are predicted at "
+                                  f"{least[id(sp)]:.3g} CPU s, beyond the study's CPU budget")
     # water-filling: every run between its smallest and its planned cost, the rest shared
     fixed: dict[int, float] = {}
+    share = budget_s
     while len(fixed) < len(chosen):
-        rest = [sp for sp in chosen if id(sp) not in fixed]
+        rest = [id(sp) for sp in chosen if id(sp) not in fixed]
         share = (budget_s - sum(fixed.values())) / len(rest)
-        full = {id(sp): _run_cost(sp, engine, planned(sp)) for sp in rest
-                if _run_cost(sp, engine, planned(sp)) <= share}
-        least = {id(sp): _run_cost(sp, engine, min(min_replicas, planned(sp)))
-                 for sp in rest
-                 if _run_cost(sp, engine, min(min_replicas, planned(sp))) >= share}
-        if not (full or least):
+        settled = ({i: most[i] for i in rest if most[i] <= share}
+                   or {i: least[i] for i in rest if least[i] >= share})
+        if not settled:
             break
-        fixed.update(full or least)
+        fixed.update(settled)
     for sp in chosen:
         _cut(sp, engine, fixed.get(id(sp), share), min_replicas)
     return sum(sp.predicted_cpu_s[engine] for sp in chosen)
@@ -212,12 +206,8 @@ def _cut(sp: StatePlan, engine: str, share: float, min_replicas: int) -> None:
     """Run ``engine`` on ``sp`` with the replicas ``share`` CPU seconds pay for."""
     p = sp.plan
     assert p is not None
-    cost = p.cost.get(engine)
+    cost = p.cost[engine]  # allocate passes only plans with this engine's cost
     b_plan = p.scene.n_replicas
-    if cost is None:
-        sp.scenes[engine] = p.scene
-        sp.predicted_cpu_s[engine] = 0.0
-        return
     per_replica = cost.engine_s / b_plan
     b = b_plan
     if per_replica > 0 and math.isfinite(share):
@@ -280,15 +270,16 @@ def run_study(plans: list[StatePlan], engines: list[str], root: Path,
 
 def theory_values(states: list[State]) -> dict[State, dict[str, float]]:
     """``granlmp.theory.theory_table`` at every state (warnings muted: a NaN is the
-    theory's breakdown, which the report flags)."""
-    from granlmp.theory import theory_table
+    theory's breakdown, which the report flags), from the cache the runs' summaries
+    filled (:mod:`granlmp.theory.table_cache`)."""
+    from granlmp.theory.table_cache import cached_theory_table
 
     out = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         for st in states:
-            out[st] = theory_table(3, st.packing_fraction, st.alpha, st.alpha,
-                                   st.mass_ratio, st.size_ratio)
+            out[st] = cached_theory_table(3, st.packing_fraction, st.alpha, st.alpha,
+                                          st.mass_ratio, st.size_ratio)
     return out
 
 
