@@ -57,8 +57,9 @@ from granlmp.theory.contact import sphere_volume
 from granlmp.theory.hcs import D_star, _b, is_self, phi_hcs
 from granlmp.theory.mixture import _contact, cooling_shift
 
-__all__ = ["MODEL_FRACTION", "MixtureImpurity", "TracerCorrection", "mixture_impurity",
-           "tracer_correction", "largest_count", "TracerLimit", "to_tracer_limit"]
+__all__ = ["MODEL_FRACTION", "MixtureImpurity", "TracerCorrection", "corrected",
+           "mixture_impurity", "tracer_correction", "largest_count", "TracerLimit",
+           "to_tracer_limit", "box_free_D"]
 
 #: the smallest relative one-sigma uncertainty of the correction, as a fraction of
 #: |factor - 1|
@@ -102,15 +103,24 @@ class TracerCorrection:
     fraction: float = MODEL_FRACTION
 
     def apply(self, value: float, err: float) -> tuple[float, float]:
-        """(corrected D0*, its one-sigma error): ``err`` scaled with the value and the
-        correction's uncertainty added in quadrature."""
-        v = value * self.D_factor
-        return v, math.hypot(err * self.D_factor, self.uncertainty * abs(v))
+        """(corrected D0*, its one-sigma error): :func:`corrected` by ``D_factor``."""
+        return corrected(value, err, self.D_factor, self.uncertainty)
 
     def apply_phi(self, value: float, err: float) -> tuple[float, float]:
         """(corrected phi, its one-sigma error), as :meth:`apply`."""
-        v = value * self.phi_factor
-        return v, math.hypot(err * self.phi_factor, self.phi_uncertainty * abs(v))
+        return corrected(value, err, self.phi_factor, self.phi_uncertainty)
+
+
+def corrected(value: float, err: float, factor: float,
+              uncertainty: float) -> tuple[float, float]:
+    """``value`` x ``factor`` and its one-sigma error: ``err`` scaled with the value and
+    the correction's relative ``uncertainty`` added in quadrature.
+
+    >>> corrected(2.0, 0.5, 1.5, 0.0)
+    (3.0, 0.75)
+    """
+    v = value * factor
+    return v, math.hypot(err * factor, uncertainty * abs(v))
 
 
 def mixture_impurity(dim: int, eta: float, alpha: float, n_fluid: int, n_impurities: int,

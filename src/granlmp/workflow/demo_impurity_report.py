@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 from granlmp._version import __version__
 from granlmp.analysis.budget import FLAG_NON_DIFFUSIVE, ErrorBudget
+from granlmp.theory.tracer_limit import corrected
 from granlmp.workflow.hard_sphere_limit import REL_UNCERTAINTY
 from granlmp.workflow.report import pct, pm
 from granlmp.workflow.run_summary import RunSummary, SweepRow
@@ -97,9 +98,7 @@ def quoted(r: RunSummary, key: str = "D_einstein") -> Quoted:
     err = lim.get("err") if hs else getattr(r, f"{key}_err")
     tl, names = r.tracer_limit or {}, TRACER_KEYS.get(key)
     if names and tl.get(names[0]) is not None and value is not None:
-        factor, u = float(tl[names[1]]), float(tl[names[2]])
-        value *= factor
-        err = math.hypot((err or 0.0) * factor, u * abs(value))
+        value, err = corrected(value, err or 0.0, float(tl[names[1]]), float(tl[names[2]]))
     total = None
     if key == "D_einstein" and r.error_budget:
         b = ErrorBudget.from_dict(r.error_budget)
