@@ -20,8 +20,12 @@ Units: a Scene's box holds the impurities' volume too, so its fluid is at
 eta_f = eta/(1 + x0 S^d) (x0 = impurities per fluid particle) while s and l use eta.
 Every rate is multiplied and D* divided by (1 + x0 S^d) to put it in the fluid's own
 units, and the theory is evaluated at eta_f: an exact change of units. What is left of
-the finite concentration (energy exchange with the impurities, impurity-impurity
-collisions) is estimated (:func:`concentration_effect`) and kept below 3e-3 by the counts.
+the finite concentration is estimated (:func:`concentration_effect`: energy exchange with
+the impurities, and the fraction of the impurity's collisions that are with impurities)
+and kept below 3e-3 by the counts; one part of it is larger and is put into the
+reference instead: a heavy impurity's collisions with the other impurities raise its
+omega1* and lower its D0* by up to 1.2% (:func:`impurity_collisions`, measured by
+``study_impurity_concentration.py``).
 
     python benchmarks/study_impurity_dilute.py [--points 3d-m2-s1-a0.9 ...] [--all]
         [--packings 0.005 0.02] [--packings-2d 0.005 0.01] [--replicas 64]
@@ -58,6 +62,7 @@ from granlmp.theory import (
     theory_table,
 )
 from granlmp.theory.mixture import cooling_shift, tracer_D
+from granlmp.theory.tracer_limit import mixture_impurity
 
 
 @dataclass(frozen=True)
@@ -163,16 +168,22 @@ def omega1_initial(s: np.ndarray, cvv: np.ndarray, omega1_guess: float) -> float
     return float(-coef[0])
 
 
-def measure(p: Point, eta: float, n_fluid: int, replicas: int, seed: int = 7) -> Row:
-    """Run ``replicas`` event-driven replicas of the point at packing ``eta``."""
-    count, exch = impurity_count(p, eta, n_fluid)
+def measure(p: Point, eta: float, n_fluid: int, replicas: int, seed: int = 7,
+            count: int | None = None, s_max: float | None = None) -> Row:
+    """Run ``replicas`` event-driven replicas of the point at packing ``eta``; ``count``
+    impurities (default :func:`impurity_count`) up to ``s_max`` (default twice the end
+    of the D0* window)."""
+    if count is None:
+        count, exch = impurity_count(p, eta, n_fluid)
+    else:
+        exch = concentration_effect(p, eta, n_fluid, count)
     dil = 1.0 + count / n_fluid * p.size_ratio ** p.dim
     eta_f = eta / dil
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         om = theory_table(*p.args(eta_f))["omega1"] / dil   # per unit s of the Scene
     s_lo, s_hi = 6.0 / om, 18.0 / om
-    s_max = 2.0 * s_hi
+    s_max = 2.0 * s_hi if s_max is None else s_max
     ds = 0.04 / om
     sc = Scene.from_dict({
         "dim": p.dim, "n_particles": n_fluid, "packing_fraction": eta, "alpha": p.alpha,
@@ -183,7 +194,9 @@ def measure(p: Point, eta: float, n_fluid: int, replicas: int, seed: int = 7) ->
     t0 = time.process_time()
     trs = [run(sc, replica=k) for k in range(replicas)]
     cpu = time.process_time() - t0
-    r = DiffusionAnalysis(trs, fit_range=(s_lo, s_hi), plateau=(s_lo, s_hi)).run().results
+    # a run too short for the D0* window (omega1 and phi alone) fits zeta* over its end
+    window = (s_lo, s_hi) if s_max >= s_hi else (0.3 * s_max, 0.9 * s_max)
+    r = DiffusionAnalysis(trs, fit_range=window, plateau=window).run().results
     phis, drifts, oms = [], [], []
     for tr in trs:
         v = tr.reduced_velocities()
@@ -194,6 +207,8 @@ def measure(p: Point, eta: float, n_fluid: int, replicas: int, seed: int = 7) ->
         oms.append(omega1_initial(tr.s - tr.s[0], acf / acf[0], om))
     D = (r.D_einstein / dil, r.D_einstein_err / dil)
     Dg = (r.D_green_kubo / dil, r.D_green_kubo_err / dil)
+    if s_max < s_hi:
+        D = Dg = (math.nan, math.nan)
     zeta = (r.zeta_measured * dil, r.zeta_measured_err * dil)
     dr = _mean_err(np.array(drifts) * dil)
     omv = _mean_err(np.array(oms) * dil)
@@ -220,15 +235,56 @@ def theory(p: Point, eta: float) -> dict[str, float]:
 REFERENCE = {"phi": "phi_cum", "omega1": "omega1_cum", "D": "D_conv", "zeta": "zeta_a2"}
 
 
+#: uncertainty of the impurity-impurity term of omega1* as a fraction of itself: the
+#: measured response of a heavy impurity's omega1* to five times the impurities is
+#: 0.87 +- 0.11 of the Maxwellian mixture's (study_impurity_concentration.py)
+IMPURITY_TERM_FRACTION = 0.25
+
+
+def impurity_collisions(p: Point, r: Row) -> float:
+    """omega1* of a tagged impurity with the row's other impurities as collision partners
+    over omega1* without them (Maxwellian mixture HCS, omega1* = nu_eff* - zeta_f*/2,
+    granlmp.theory.tracer_limit.mixture_impurity): for a heavy impurity a collision with
+    another impurity decorrelates its velocity about (1 + m0/m)/2 times more than one
+    with a fluid particle (+1.2% for 20 impurities of m0/m = 5 among 4000). D0* =
+    phi/(2 omega1*) moves by its inverse."""
+    m = mixture_impurity(p.dim, r.eta, p.alpha, r.n_fluid, r.count, p.mass_ratio,
+                         p.size_ratio, p.alpha0)
+    w = m.nu - m.zeta / 2.0
+    return w / (w - m.impurity_share * m.nu)
+
+
 def reference(p: Point, r: Row, q: str) -> float:
-    """The exact dilute-limit value of quantity ``q`` for row ``r``: the fluid's cooling
-    rate carries the energy it exchanges with the row's impurities (the binary-mixture
-    estimate, granlmp.theory.mixture: up to +0.7% for m0/m = 5, sigma0/sigma = 2)."""
+    """The exact dilute-limit value of quantity ``q`` for row ``r``, with what the row's
+    other impurities add: the fluid's cooling rate carries the energy it exchanges with
+    them (the binary-mixture estimate, granlmp.theory.mixture: up to +0.7% for m0/m = 5,
+    sigma0/sigma = 2), and omega1* and D0* their collisions (:func:`impurity_collisions`)."""
     value = theory(p, r.eta_fluid)[REFERENCE[q]]
     if q == "zeta":
         value *= 1.0 + cooling_shift(p.dim, r.eta, p.alpha, r.n_fluid, r.count,
                                      p.mass_ratio, p.size_ratio, p.alpha0).shift_exchange
+    elif q == "omega1":
+        value *= impurity_collisions(p, r)
+    elif q == "D":
+        value /= impurity_collisions(p, r)
     return value
+
+
+def reference_uncertainty(p: Point, r: Row, q: str) -> float:
+    """Relative one-sigma uncertainty of :func:`reference` from the impurity term."""
+    if q not in ("omega1", "D"):
+        return 0.0
+    return IMPURITY_TERM_FRACTION * abs(impurity_collisions(p, r) - 1.0)
+
+
+def over_reference(p: Point, r: Row, q: str, field: str | None = None
+                   ) -> tuple[float, float]:
+    """Row ``r``'s measured ``field`` (default ``q``) over the reference of ``q`` and its
+    error, the reference's own uncertainty included."""
+    value, err = getattr(r, field or q)
+    ref = reference(p, r, q)
+    y = value / ref
+    return y, math.hypot(err / ref, reference_uncertainty(p, r, q) * y)
 
 
 def extrapolate(rows: list[Row], p: Point) -> dict[str, tuple[float, float]]:
@@ -238,8 +294,7 @@ def extrapolate(rows: list[Row], p: Point) -> dict[str, tuple[float, float]]:
     out: dict[str, tuple[float, float]] = {}
     for q in REFERENCE:
         x = np.array([r.eta_fluid for r in rows])
-        y = np.array([getattr(r, q)[0] / reference(p, r, q) for r in rows])
-        e = np.array([getattr(r, q)[1] / reference(p, r, q) for r in rows])
+        y, e = np.array([over_reference(p, r, q) for r in rows]).T
         w = 1.0 / e**2
         if len(rows) < 2:
             out[q] = (float(y[0]), float(e[0]))
@@ -331,11 +386,8 @@ def print_rows(p: Point, rows: list[Row]) -> None:
         ratio = box / instability_lengths(p.dim, r.eta, p.alpha)["shear"]
         cells = [p.name, f"{r.eta:g}", f"{r.n_fluid}", f"{r.count}", f"{ratio:.2f}",
                  f"{r.replicas}"]
-        cells += [_fmt((getattr(r, q)[0] / reference(p, r, q),
-                        getattr(r, q)[1] / reference(p, r, q)))
-                  for q in ("phi", "omega1", "D", "zeta")]
-        cells += [f"{r.D_gk[0] / reference(p, r, 'D'):.4f} ± "
-                  f"{r.D_gk[1] / reference(p, r, 'D'):.4f}", f"{r.cpu_s:.0f}"]
+        cells += [_fmt(over_reference(p, r, q)) for q in ("phi", "omega1", "D", "zeta")]
+        cells += [_fmt(over_reference(p, r, "D", "D_gk")), f"{r.cpu_s:.0f}"]
         print("| " + " | ".join(cells) + " |")
 
 
