@@ -287,22 +287,39 @@ def over_reference(p: Point, r: Row, q: str, field: str | None = None
     return y, math.hypot(err / ref, reference_uncertainty(p, r, q) * y)
 
 
-def extrapolate(rows: list[Row], p: Point) -> dict[str, tuple[float, float]]:
-    """measured/reference at eta -> 0: weighted straight line in eta (the ring corrections
-    are of first order in the density; one packing gives its own value); the drift
-    d ln phi/ds averaged over packings."""
+#: a point's own density slope is used where it is resolved by this many standard errors
+SLOPE_RESOLVED = 2.0
+
+
+def extrapolate(rows: list[Row], p: Point,
+                pooled: dict[str, tuple[float, float]] | None = None
+                ) -> dict[str, tuple[float, float]]:
+    """measured/reference at eta -> 0, linear in eta (the ring corrections are of first
+    order in the density): the weighted straight line through the point's packings where
+    its slope is resolved (SLOPE_RESOLVED), otherwise its rows shifted by the ``pooled``
+    slope of its dimension and alpha (:func:`pooled_slopes`; its error included); one
+    packing and no pooled slope give the row's own value. The drift d ln phi/ds is
+    averaged over packings."""
     out: dict[str, tuple[float, float]] = {}
     for q in REFERENCE:
         x = np.array([r.eta_fluid for r in rows])
         y, e = np.array([over_reference(p, r, q) for r in rows]).T
         w = 1.0 / e**2
-        if len(rows) < 2:
+        if len(rows) >= 2:
+            A = np.column_stack([np.ones_like(x), x]) * np.sqrt(w)[:, None]
+            cov = np.linalg.inv(A.T @ A)
+            b = cov @ A.T @ (y * np.sqrt(w))
+            if abs(b[1]) > SLOPE_RESOLVED * math.sqrt(cov[1, 1]) or not pooled \
+                    or q not in pooled:
+                out[q] = (float(b[0]), float(math.sqrt(cov[0, 0])))
+                continue
+        if pooled and q in pooled:
+            slope, slope_err = pooled[q]
+            xm = float((w * x).sum() / w.sum())
+            a = float((w * (y - slope * x)).sum() / w.sum())
+            out[q] = (a, math.hypot(1.0 / math.sqrt(w.sum()), xm * slope_err))
+        else:
             out[q] = (float(y[0]), float(e[0]))
-            continue
-        A = np.column_stack([np.ones_like(x), x]) * np.sqrt(w)[:, None]
-        cov = np.linalg.inv(A.T @ A)
-        b = cov @ A.T @ (y * np.sqrt(w))
-        out[q] = (float(b[0]), float(math.sqrt(cov[0, 0])))
     d = np.array([r.dlnphi_ds for r in rows])
     w = 1.0 / d[:, 1] ** 2
     out["dlnphi_ds"] = (float((w * d[:, 0]).sum() / w.sum()), float(1 / math.sqrt(w.sum())))
@@ -344,9 +361,11 @@ def rows_for(p: Point, packings: list[float], n_fluid: int, replicas: int,
     return rows
 
 
-def summary(p: Point, rows: list[Row]) -> dict[str, Any]:
-    """Extrapolated ratios measured/theory for every theory column at eta -> 0."""
-    ex = extrapolate(rows, p)
+def summary(p: Point, rows: list[Row],
+            pooled: dict[str, tuple[float, float]] | None = None) -> dict[str, Any]:
+    """Extrapolated ratios measured/theory for every theory column at eta -> 0
+    (:func:`extrapolate`)."""
+    ex = extrapolate(rows, p, pooled)
     th = theory(p, 1e-9)   # the dilute limit of each theory column
     res: dict[str, Any] = {"point": p.name, "breakdown": breakdown(*p.args(1e-9)),
                            "cpu_s": sum(r.cpu_s for r in rows),
@@ -359,6 +378,61 @@ def summary(p: Point, rows: list[Row]) -> dict[str, Any]:
         ref = th[REFERENCE[q]]
         res[q] = {c: (ratio * ref / th[c], err * ref / th[c]) for c in cols}
     return res
+
+
+def density_slopes(measured: list[tuple[Point, list[Row]]], q: str
+                   ) -> list[tuple[str, float, float]]:
+    """(point, slope, its error) of measured/reference of ``q`` per unit packing between
+    the lowest and the highest packing of each point measured at two or more."""
+    out = []
+    for p, rows in measured:
+        if len(rows) < 2:
+            continue
+        lo, hi = min(rows, key=lambda r: r.eta), max(rows, key=lambda r: r.eta)
+        (y0, e0), (y1, e1) = over_reference(p, lo, q), over_reference(p, hi, q)
+        dx = hi.eta_fluid - lo.eta_fluid
+        out.append((p.name, (y1 - y0) / dx, math.hypot(e0, e1) / dx))
+    return out
+
+
+def group(p: Point) -> str:
+    """The points that share a pooled density slope: one dimension and fluid alpha."""
+    return f"{p.dim}d-a{p.alpha:g}"
+
+
+def pooled_slopes(measured: list[tuple[Point, list[Row]]]
+                  ) -> dict[str, dict[str, tuple[float, float, float, int]]]:
+    """group -> quantity -> (weighted mean slope, its error, chi^2 per degree of freedom
+    of one common slope, points) over the points measured at two or more packings."""
+    by = {p.name: p for p, _ in measured}
+    out: dict[str, dict[str, tuple[float, float, float, int]]] = {}
+    for q in ("phi", "omega1", "D"):
+        groups: dict[str, list[tuple[float, float]]] = {}
+        for name, b, e in density_slopes(measured, q):
+            groups.setdefault(group(by[name]), []).append((b, e))
+        for g, v in groups.items():
+            b, e = np.array(v).T
+            w = 1.0 / e**2
+            mean = float((w * b).sum() / w.sum())
+            chi2 = float((w * (b - mean) ** 2).sum() / max(1, len(b) - 1))
+            out.setdefault(g, {})[q] = (mean, 1.0 / math.sqrt(w.sum()), chi2, len(b))
+    return out
+
+
+def print_density(measured: list[tuple[Point, list[Row]]]) -> None:
+    """The density dependence: per point, and pooled (weighted mean, with chi^2 per
+    degree of freedom of one common slope) over the points of each dimension and alpha."""
+    print("| quantity | point | d(measured/reference)/d eta |")
+    print("|---|---|---|")
+    pooled = pooled_slopes(measured)
+    for q in ("phi", "omega1", "D"):
+        for name, b, e in density_slopes(measured, q):
+            print(f"| {q} | {name} | {b:+.3f} ± {e:.3f} |")
+        for g in sorted(pooled):
+            if q in pooled[g]:
+                b, e, chi2, n = pooled[g][q]
+                print(f"| {q} | pooled {g} ({n} points, chi2/dof {chi2:.2f}) "
+                      f"| {b:+.3f} ± {e:.3f} |")
 
 
 def _fmt(v: tuple[float, float]) -> str:
@@ -443,9 +517,11 @@ def main() -> None:
             # beyond the high-mass transition: omega1* ~ 0.1, windows of hundreds of s
             results.append({"point": name, "breakdown": breakdown(*p.args(1e-9))})
             continue
-        rows = rows_for(p, packings, a.n_fluid, a.replicas, a.out)
-        measured.append((p, rows))
-        results.append(summary(p, rows))
+        measured.append((p, rows_for(p, packings, a.n_fluid, a.replicas, a.out)))
+    pooled = pooled_slopes(measured)
+    for p, rows in measured:
+        slopes = {q: v[:2] for q, v in pooled.get(group(p), {}).items()}
+        results.append(summary(p, rows, slopes))
     done = [r for r in results if "D" in r]
     if a.json:
         print(json.dumps(results, indent=1))
@@ -457,6 +533,9 @@ def main() -> None:
             print_rows(p, rows)
         print()
         print_table(done)
+        if any(len(rows) > 1 for _, rows in measured):
+            print()
+            print_density(measured)
         for r in results:
             if "D" not in r:
                 print(f"{r['point']}: not run, {r['breakdown']}")
