@@ -170,3 +170,50 @@ def test_dilute_phi_and_D_against_converged_theory(point) -> None:
     D, D_e = r.D_einstein / dil, r.D_einstein_err / dil
     assert abs(D - th["D_enskog"]) < 3.0 * D_e, (D, D_e, th["D_enskog"])
     assert D_e < 0.08 * D and phi_e < 0.015 * phi     # the statistics resolve something
+
+
+def _omega1_initial(trs, omega1_guess):
+    """-d ln C_vv*/ds at s = 0 per replica: a quadratic fit of ln C_vv* over
+    s < 0.3/omega1 (C_vv* averaged over the impurities and time origins)."""
+    from granlmp.analysis.correlate import autocorrelation
+
+    out = []
+    for tr in trs:
+        acf = autocorrelation(tr.reduced_velocities()).mean(1)
+        s = tr.s - tr.s[0]
+        sel = (s > 0) & (s <= 0.3 / omega1_guess)
+        coef = np.polyfit(s[sel], np.log(acf[sel] / acf[0]), 2)
+        out.append(-coef[1])
+    return np.mean(out), np.std(out, ddof=1) / math.sqrt(len(out))
+
+
+def test_heavy_impurity_omega1_counts_the_other_impurities():
+    """A heavy impurity among many (m0/m = 5, sigma0 = sigma, 50 among 500 fluid
+    particles, packing 0.005, alpha = alpha0 = 0.9) also collides with the other
+    impurities, which decorrelates its velocity (1 + m0/m)/2 = 3 times more per collision
+    than a fluid particle does: omega1* is the cumulant Eq. 4.6 times the Maxwellian
+    mixture's factor (nu_eff* - zeta_f*/2) over its tracer limit
+    (granlmp.theory.tracer_limit.mixture_impurity, +10% here). Tolerance: 3 standard
+    errors (replicas), 25% of the mixture's change (its measured accuracy,
+    docs/error-budget.md) and the ring term (the dilute grid's density slope of omega1*
+    for m0/m = 5, at most 1.7 per unit packing, docs/validation.md). Without the
+    impurity-impurity rate nu_00* the prediction is 9% low and the test fails."""
+    from granlmp.theory.tracer_limit import mixture_impurity
+
+    eta, n, count, M = 0.005, 500, 50, 5.0
+    th = theory_table(3, eta, 0.9, 0.9, M, 1.0)
+    mix = mixture_impurity(3, eta, 0.9, n, count, M, 1.0, 0.9)
+    tracer = mixture_impurity(3, eta, 0.9, n, 0, M, 1.0, 0.9)
+    w_tr = tracer.nu - tracer.zeta / 2.0
+    factor = (mix.nu - mix.zeta / 2.0) / w_tr
+    predicted = th["omega1_cumulant"] * factor
+    om = predicted
+    trs = _impurity_runs(3, eta, 0.9, M, 1.0, n, count, 96, 8.0 / om + 2.0, 5.0, 0.04 / om,
+                         seed=5)
+    w, w_e = _omega1_initial(trs, om)
+    tol = 3.0 * w_e + 0.25 * abs(factor - 1.0) * predicted + 1.7 * eta * predicted
+    assert abs(w - predicted) < tol, (w, w_e, predicted, tol)
+    without = th["omega1_cumulant"] * (mix.nu * (1 - mix.impurity_share)
+                                       - mix.zeta / 2.0) / w_tr
+    assert abs(w - without) > tol, (w, without, tol)   # the term is resolved
+    assert w_e < 0.01 * w
