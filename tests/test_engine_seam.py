@@ -16,6 +16,7 @@ import pytest
 
 import granlmp.workflow.cost_model as cm
 import granlmp.workflow.plan as plan_mod
+import granlmp.workflow.plan_probe as probe_mod
 from granlmp.analysis import DiffusionAnalysis, ornstein_uhlenbeck_trajectory
 from granlmp.analysis.budget import error_budget
 from granlmp.cli import main
@@ -190,14 +191,14 @@ def test_plan_reads_the_engines_terms_and_cost(fakes, tmp_path, monkeypatch):
     fake = fakes[0]
 
     def probe(scene, n_replicas, use_cache):  # the fake's replicas stand in for EDMD's
-        sc = scene.replace(n_replicas=n_replicas, seed=plan_mod.PROBE_SEED)
+        sc = scene.replace(n_replicas=n_replicas, seed=probe_mod.PROBE_SEED)
         a = DiffusionAnalysis([fake.run(sc, k) for k in range(n_replicas)]).run()
         r = a.results
-        drift, drift_err = plan_mod._drift(a)
-        sd1 = r.D_einstein_err * math.sqrt(n_replicas) / plan_mod.t_factor(n_replicas)
-        return plan_mod.Probe(n_replicas, r.D_einstein, sd1 / r.D_einstein,
-                              error_budget(a, sc, "edmd"), drift, drift_err,
-                              list(r.fit_range), 0.0, plan_mod.PROBE_SEED)
+        drift, drift_err = probe_mod._drift(a)
+        sd1 = r.D_einstein_err * math.sqrt(n_replicas) / probe_mod.t_factor(n_replicas)
+        return probe_mod.Probe(n_replicas, r.D_einstein, sd1 / r.D_einstein,
+                               error_budget(a, sc, "edmd"), drift, drift_err,
+                               list(r.fit_range), 0.0, probe_mod.PROBE_SEED)
 
     real_calibrate = cm.calibrate
 
@@ -206,7 +207,7 @@ def test_plan_reads_the_engines_terms_and_cost(fakes, tmp_path, monkeypatch):
             raise RuntimeError("not calibrated in this test")
         return real_calibrate(engine, dim)
 
-    monkeypatch.setattr(plan_mod, "_event_driven_probe", probe)
+    monkeypatch.setattr(probe_mod, "_event_driven_probe", probe)
     monkeypatch.setattr(cm, "calibrate", calibrate)
     monkeypatch.setattr(cm, "POST_PROCESSING_ENGINE", fake.name)
     p = plan_mod.plan(3, 0.1, 0.9, target_error=0.05, engine=fake.name)

@@ -56,117 +56,34 @@ Example
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from granlmp.analysis.budget import BUDGET_TERMS, COMPONENTS, ErrorBudget
-from granlmp.analysis.diffusion import t_factor
+from granlmp.analysis.budget import COMPONENTS, ErrorBudget
 from granlmp.engines import engine_names, get_engine
 from granlmp.scene import MIN_BOX_DIAMETERS, Scene, SceneError
 from granlmp.theory import number_density
-from granlmp.workflow.cost_model import CostPrediction, cache_dir, cost_model
+from granlmp.workflow.cost_model import CostPrediction, cost_model
 from granlmp.workflow.plan_box import BoxChoice, box_for_target
+from granlmp.workflow.plan_probe import (
+    PROBE_SEED,
+    Probe,
+    predicted_budget,
+    replicas_for,
+    run_probe,
+    systematic_floor,
+)
+from granlmp.workflow.plan_rules import RULES, PlanRules
 
-PROBE_SEED = 1_000_003
+__all__ = ["PROBE_SEED", "RULES", "Plan", "PlanRules", "Probe", "base_scene",
+           "choose_particles", "dilute_impurity_count", "format_plan", "lammps_step_for_grid",
+           "particles_for", "plan", "predicted_budget", "replicas_for", "run_probe",
+           "sample_interval_for", "systematic_floor", "with_particles"]
+
 _NICE_INTERVALS = (0.1, 0.05, 0.025, 0.02, 0.01, 0.005, 0.002, 0.001)
 
 
-@dataclass(frozen=True)
-class PlanRules:
-    """The planner's fixed choices (the defaults are the documented rules)."""
-
-    #: box side at most this fraction of min(L_shear, L_clustering)
-    box_fraction: float = 0.8
-    #: particles at most (alpha = 1 has no instability length)
-    n_max: int = 2000
-    #: replicas at least: the bar of B replicas is itself uncertain by 1/sqrt(2(B - 1)),
-    #: 27% at 8
-    min_replicas: int = 8
-    #: replicas at most (beyond, the target counts as not reachable)
-    max_replicas: int = 1024
-    #: replicas of the probe: sigma_1 known to 1/sqrt(2 * 15) = 18%
-    probe_replicas: int = 16
-    #: s_max = s_max_omega1/omega1*: the default window [5/omega1*, s_max/3] is diffusive
-    #: (5 <= 0.7 s_max omega1*/3) from 21.4
-    s_max_omega1: float = 40.0
-    s_equilibrate: float = 3.0
-    #: longer runs tried, in this order, while the floor is not below the target
-    s_max_factors: tuple[float, ...] = (1.0, 2.0, 4.0)
-    #: a probe holds at most this many bytes of positions and velocities
-    probe_memory_bytes: float = 1.5e9
-    #: impurities: the estimated cooling shift of the fluid at most this (half the
-    #: not_dilute threshold of the error budget)
-    max_cooling_shift: float = 0.0025
-    #: impurities, once the target is known: the tracer-limit correction's uncertainty at
-    #: most this fraction of the target (a third: the concentration term stays below a
-    #: third of the statistics it buys)
-    concentration_share: float = 1.0 / 3.0
-    #: how N is chosen below the cap: "term" (the smallest box whose theory box term is
-    #: within box_share of the target, granlmp.workflow.plan_box) or "cap" (the cap)
-    box_rule: str = "term"
-    #: the box term (with its uncertainty) at most this fraction of the target: the
-    #: statistics and the other terms keep sqrt(1 - 0.5^2) = 87% of it in quadrature
-    box_share: float = 0.5
-    #: boxes evaluated from the smallest to the cap, geometric in the side (~10 ms each)
-    box_candidates: int = 16
-    #: the smallest box has k_min lambda at most this: beyond, the box term's Navier-Stokes
-    #: mode rates fail (measured/predicted 2.0-2.5 at k_min lambda 0.6-0.9)
-    max_kmin_lambda: float = 0.5
-    #: an unresolved probe drift (|drift| < drift_sigmas x its error) counts as none only
-    #: where the probe resolves drifts of the target's size (drift_sigmas x error <= target);
-    #: else the probe grows (at most max_probe_replicas) and what stays unresolved counts
-    #: at its one-sigma error
-    drift_sigmas: float = 2.0
-    max_probe_replicas: int = 256
-    #: predicted CPU seconds (engine and analysis) of the planned run at most this, and of
-    #: a probe at most probe_cpu_cap_s: a state whose diffusive window costs more is
-    #: reported, not quoted
-    cpu_cap_s: float = 3600.0
-    probe_cpu_cap_s: float = 300.0
-
-
-RULES = PlanRules()
-
-
-@dataclass(frozen=True)
-class Probe:
-    """What the probe run at the planned state measured."""
-
-    n_replicas: int
-    D_einstein: float
-    #: relative standard deviation of D* (Einstein) between replicas, sigma_1
-    rel_sd_replica: float
-    #: the probe's own error budget (concentration and softness carry over to the plan)
-    budget: ErrorBudget
-    #: fit-window rule on the probe: (late - early half)/D* and its one-sigma block error
-    drift: float
-    drift_err: float
-    fit_range: list[float]
-    cpu_s: float
-    seed: int
-
-    def drift_resolved(self, sigmas: float = 2.0) -> bool:
-        """Whether the probe resolves its own fit-window drift: |drift| > sigmas x error."""
-        return abs(self.drift) > sigmas * self.drift_err
-
-    def window_term(self, target: float | None = None, sigmas: float = 2.0,
-                    replicas: int | None = None) -> float:
-        """The fit-window term the plan counts for a run of ``replicas`` replicas (None:
-        infinitely many, the floor). A drift the probe resolves counts in full. An
-        unresolved one has the error e = drift_err sqrt(n/B) in the larger of the probe
-        (n) and the run (B); it counts as none where sigmas x e <= target (the run's own
-        rule, error_budget, then resolves any drift of the target's size and counts only a
-        resolved one), else at e: the size that neither can exclude, not the probe's point
-        estimate."""
-        if self.drift_resolved(sigmas):
-            return abs(self.drift)
-        if replicas is None:
-            return 0.0
-        err = self.drift_err * math.sqrt(self.n_replicas / max(self.n_replicas, replicas))
-        return 0.0 if target is not None and sigmas * err <= target else err
 
 
 @dataclass(frozen=True)
@@ -358,143 +275,7 @@ def _two_digits_down(x: float) -> float:
     return float(f"{math.floor(x / unit) * unit:.2g}")
 
 
-# ------------------------------------------------------------------------ probe
-def _probe_key(scene: Scene) -> str:
-    from granlmp import __version__
-    from granlmp.workflow.summary import ANALYSIS_VERSION
-
-    blob = json.dumps([scene.to_dict(), __version__, ANALYSIS_VERSION], sort_keys=True)
-    return hashlib.sha256(blob.encode()).hexdigest()[:16]
-
-
-def _drift(analysis: Any) -> tuple[float, float]:
-    """The fit-window rule's late-minus-early drift of the probe, relative, with its error
-    (0, 0 when a half of the window is too short)."""
-    from granlmp.analysis.budget import window_drift
-
-    r = analysis.results
-    wd = window_drift(r.s, r.msd, analysis.block_msd, (r.fit_range[0], r.fit_range[1]),
-                      "einstein", analysis.trajectories[0].scene.dim)
-    if wd is None:
-        return 0.0, 0.0
-    return wd.delta / r.D_einstein, wd.delta_err / abs(r.D_einstein)
-
-
-def run_probe(scene: Scene, engine: str = "edmd", n_replicas: int = RULES.probe_replicas,
-              use_cache: bool = True) -> Probe:
-    """``n_replicas`` event-driven replicas of ``scene`` (seed PROBE_SEED), analysed as the
-    planned run will be; cached by Scene and code version in the planner's cache. The
-    replicas serve every engine; the budget gains the engine's own systematic terms at the
-    Scene's settings (:meth:`granlmp.engines.Engine.systematic_terms`; LAMMPS: the error of
-    the hard-sphere correction): the plan is for the corrected value that LAMMPS results
-    carry in ``hard_sphere_limit``."""
-    probe = _event_driven_probe(scene, n_replicas, use_cache)
-    terms = get_engine(engine).systematic_terms(scene)
-    if not terms:
-        return probe
-    # the plan is for the number to quote, the hard-sphere estimate: its error remains
-    notes = {**probe.budget.notes, **{t.name: t.corrected_note for t in terms}}
-    return replace(probe, budget=replace(probe.budget, notes=notes,
-                                         **{t.name: t.corrected for t in terms}))
-
-
-def _event_driven_probe(scene: Scene, n_replicas: int, use_cache: bool) -> Probe:
-    import time
-
-    from granlmp.analysis import DiffusionAnalysis
-    from granlmp.engines import run_engine
-
-    sc = scene.replace(n_replicas=n_replicas, seed=PROBE_SEED)
-    # one file per probe: planners in parallel processes never drop each other's entries
-    path = cache_dir() / "probes" / f"{_probe_key(sc)}.json"
-    if use_cache:
-        try:
-            d = json.loads(path.read_text())
-            d["budget"] = ErrorBudget.from_dict(d["budget"])
-            return Probe(**d)
-        except (OSError, ValueError, TypeError, KeyError):
-            pass  # absent or unreadable: probe again and rewrite it
-    c0 = time.process_time()
-    trajs = [run_engine("edmd", sc, replica=k) for k in range(n_replicas)]
-    from granlmp.analysis.budget import error_budget
-    from granlmp.workflow.summary import box_term
-
-    analysis = DiffusionAnalysis(trajs).run()
-    res = analysis.results
-    if res.D_einstein is None or not res.D_einstein > 0 or res.D_einstein_err is None:
-        raise RuntimeError(f"plan: the probe at {scene.to_dict()} gave no D*")
-    drift, drift_err = _drift(analysis)
-    sd1 = res.D_einstein_err * math.sqrt(n_replicas) / t_factor(n_replicas) / res.D_einstein
-    probe = Probe(n_replicas=n_replicas, D_einstein=float(res.D_einstein),
-                  rel_sd_replica=float(sd1), budget=error_budget(analysis, sc, "edmd",
-                                                         finite_size=box_term),
-                  drift=float(drift), drift_err=float(drift_err),
-                  fit_range=[float(x) for x in res.fit_range or []],
-                  cpu_s=time.process_time() - c0, seed=PROBE_SEED)
-    if use_cache:
-        from granlmp.io import atomic_write_text
-
-        d = asdict(probe)
-        d["budget"] = probe.budget.to_dict()
-        path.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(path, json.dumps(d, indent=1, sort_keys=True))
-    return probe
-
-
 # ------------------------------------------------------------------------- plan
-def predicted_budget(probe: Probe, b: int, engine: str,
-                     target: float | None = None) -> ErrorBudget:
-    """The error budget of B replicas of the probed Scene (fit-window term:
-    :meth:`Probe.window_term` at ``target``)."""
-    pb = probe.budget
-    notes = dict(pb.notes)
-    notes["statistical"] = (f"{b} replicas x sigma_1 = {probe.rel_sd_replica:.3g} per "
-                            f"replica (probe of {probe.n_replicas} replicas), Student-t")
-    fw = probe.window_term(target, RULES.drift_sigmas, b)
-    state = ("resolved" if probe.drift_resolved(RULES.drift_sigmas) else
-             f"not resolved, counted at its error scaled to {b} replicas" if fw else
-             "not resolved; the probe resolves drifts of the target's size")
-    notes["fit_window"] = (f"probe drift {probe.drift:+.2%} ± {probe.drift_err:.2%} "
-                           f"(late - early half of the window; {state})")
-    # the other systematic terms (box, concentration, the engine's) carry over unchanged
-    carried = {t.name: getattr(pb, t.name) for t in BUDGET_TERMS
-               if t.systematic and t.name != "fit_window"}
-    return ErrorBudget(statistical=t_factor(b) * probe.rel_sd_replica / math.sqrt(b),
-                       statistical_uncertainty=1 / math.sqrt(2 * (b - 1)),
-                       fit_window=fw, **carried, notes=notes,
-                       window_s=pb.window_s, window_collisions=pb.window_collisions)
-
-
-def replicas_for(probe: Probe, target: float, engine: str,
-                 rules: PlanRules = RULES, window_target: float | None = None) -> int | None:
-    """The smallest B >= min_replicas whose predicted total is at most ``target`` (None
-    when no B <= max_replicas reaches it); ``window_target`` (default ``target``) decides
-    whether an unresolved drift counts (:meth:`Probe.window_term`)."""
-    wt = target if window_target is None else window_target
-    b = rules.min_replicas
-    while b <= rules.max_replicas:
-        tot = predicted_budget(probe, b, engine, wt).total
-        if tot is not None and tot <= target:
-            return b
-        # jump close to the statistical answer, then step (t_B ~ 1 beyond B = 30)
-        b = max(b + 1, int((probe.rel_sd_replica / target) ** 2 * 0.98))
-    return None
-
-
-def systematic_floor(probe: Probe, engine: str, target: float | None = None) -> float:
-    """The total error of infinitely many replicas: the systematic terms of the budget
-    (:data:`granlmp.analysis.budget.SYSTEMATIC`: the fit-window term of
-    :meth:`Probe.window_term` at ``target``, a resolved drift; the box, concentration and
-    the engine's terms) in quadrature. ``engine``: the probe's budget already holds that
-    engine's terms (:func:`run_probe`)."""
-    return _floor_budget(probe, target).systematic_floor()
-
-
-def _floor_budget(probe: Probe, target: float | None = None) -> ErrorBudget:
-    """The probe's budget with the fit-window term the floor counts."""
-    return replace(probe.budget, fit_window=probe.window_term(target, RULES.drift_sigmas))
-
-
 def plan(dim: int, packing_fraction: float, alpha: float, alpha0: float | None = None,
          mass_ratio: float = 1.0, size_ratio: float = 1.0, *, target_error: float,
          engine: str = "edmd", rules: PlanRules = RULES, use_cache: bool = True) -> Plan:
