@@ -287,19 +287,21 @@ def over_reference(p: Point, r: Row, q: str, field: str | None = None
     return y, math.hypot(err / ref, reference_uncertainty(p, r, q) * y)
 
 
-#: a point's own density slope is used where it is resolved by this many standard errors
-SLOPE_RESOLVED = 2.0
+#: a point's own density slope is used where it departs from its group's pooled slope by
+#: more than this many standard errors (of the difference); with 25 points and three
+#: quantities a 2-sigma rule would pick several fluctuations
+SLOPE_DEPARTS = 3.0
 
 
 def extrapolate(rows: list[Row], p: Point,
                 pooled: dict[str, tuple[float, float]] | None = None
                 ) -> dict[str, tuple[float, float]]:
     """measured/reference at eta -> 0, linear in eta (the ring corrections are of first
-    order in the density): the weighted straight line through the point's packings where
-    its slope is resolved (SLOPE_RESOLVED), otherwise its rows shifted by the ``pooled``
-    slope of its dimension and alpha (:func:`pooled_slopes`; its error included); one
-    packing and no pooled slope give the row's own value. The drift d ln phi/ds is
-    averaged over packings."""
+    order in the density): the point's rows shifted to eta = 0 by the ``pooled`` slope of
+    its dimension and alpha (:func:`pooled_slopes`; its error included), or the weighted
+    straight line through its own packings where its slope departs from the pooled one
+    (SLOPE_DEPARTS) or there is none; one packing and no pooled slope give the row's own
+    value. The drift d ln phi/ds is averaged over packings."""
     out: dict[str, tuple[float, float]] = {}
     for q in REFERENCE:
         x = np.array([r.eta_fluid for r in rows])
@@ -309,8 +311,8 @@ def extrapolate(rows: list[Row], p: Point,
             A = np.column_stack([np.ones_like(x), x]) * np.sqrt(w)[:, None]
             cov = np.linalg.inv(A.T @ A)
             b = cov @ A.T @ (y * np.sqrt(w))
-            if abs(b[1]) > SLOPE_RESOLVED * math.sqrt(cov[1, 1]) or not pooled \
-                    or q not in pooled:
+            if not pooled or q not in pooled or abs(b[1] - pooled[q][0]) > SLOPE_DEPARTS \
+                    * math.hypot(math.sqrt(cov[1, 1]), pooled[q][1]):
                 out[q] = (float(b[0]), float(math.sqrt(cov[0, 0])))
                 continue
         if pooled and q in pooled:
@@ -471,10 +473,12 @@ def figure(results: list[dict[str, Any]], path: Path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8 + 0.04 * len(results)))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 3.8 + 0.04 * len(results)))
     x = np.arange(len(results))
     panels = ((axes[0], "phi", (("phi_318", "Eq. 3.18", "o"), ("phi_cum", "cumulant", "s"))),
-              (axes[1], "D", (("D_1", "first Sonine", "o"), ("D_2", "second Sonine", "^"),
+              (axes[1], "omega1", (("omega1_46", "Eq. 4.6", "o"),
+                                   ("omega1_cum", "cumulant", "s"))),
+              (axes[2], "D", (("D_1", "first Sonine", "o"), ("D_2", "second Sonine", "^"),
                               ("D_2a2", "second Sonine + a2", "v"),
                               ("D_conv", "converged (a2)", "s"))))
     for ax, q, cols in panels:
