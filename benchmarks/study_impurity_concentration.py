@@ -29,7 +29,7 @@ import math
 from dataclasses import asdict
 from pathlib import Path
 
-from study_impurity_dilute import GRID, Point, Row, measure
+from study_impurity_dilute import GRID, Point, Row, load_row, measure
 
 from granlmp.theory.tracer_limit import mixture_impurity
 
@@ -46,8 +46,7 @@ def row(p: Point, eta: float, n_fluid: int, count: int, replicas: int, s_max: fl
         out: Path) -> Row:
     path = out / f"{p.name}-eta{eta:g}-n{n_fluid}-c{count}-r{replicas}-s{s_max:g}.json"
     if path.exists():
-        d = json.loads(path.read_text())
-        return Row(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+        return load_row(path)
     r = measure(p, eta, n_fluid, replicas, count=count, s_max=s_max)
     out.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(asdict(r)))
@@ -79,8 +78,7 @@ def main() -> None:
     rows = [row(p, a.eta, a.n_fluid, c, a.replicas, a.s_max, a.out) for c in a.counts]
     (om_a, ph_a), (om_b, ph_b) = (scene_units(p, r) for r in rows)
     if a.grid_row is not None:
-        d = json.loads(a.grid_row.read_text())
-        grid = Row(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+        grid = load_row(a.grid_row)
         if (grid.point, grid.count, grid.n_fluid) != (p.name, a.counts[0], a.n_fluid):
             raise SystemExit(f"--grid-row: {a.grid_row} is not {p.name} with "
                              f"{a.counts[0]} impurities among {a.n_fluid}")

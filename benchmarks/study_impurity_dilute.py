@@ -120,6 +120,12 @@ class Row:
     cpu_s: float
 
 
+def load_row(path: Path) -> Row:
+    """A cached row (JSON lists back to (mean, error) tuples)."""
+    d = json.loads(path.read_text())
+    return Row(**{k: tuple(v) if isinstance(v, list) else v for k, v in d.items()})
+
+
 def _mean_err(x: np.ndarray) -> tuple[float, float]:
     x = np.asarray(x, dtype=float)
     return float(x.mean()), float(x.std(ddof=1) / math.sqrt(len(x)))
@@ -352,9 +358,7 @@ def rows_for(p: Point, packings: list[float], n_fluid: int, replicas: int,
                        key=lambda f: int(f.stem.rsplit("-r", 1)[1]))
         path = found[-1] if found else path
         if path.exists():
-            d = json.loads(path.read_text())
-            rows.append(Row(**{k: tuple(v) if isinstance(v, list) else v
-                               for k, v in d.items()}))
+            rows.append(load_row(path))
             continue
         row = measure(p, eta, n, replicas)
         out.mkdir(parents=True, exist_ok=True)
