@@ -23,6 +23,7 @@ from granlmp.lammps import (
     write_input,
 )
 from granlmp.lammps import inputs as lmp_inputs
+from granlmp.lammps import run_design as lmp_design
 from granlmp.lammps.calibration import binary_collisions
 from granlmp.lammps.contact import (
     damping_ratio,
@@ -319,7 +320,7 @@ def test_settings_error_crosses_processes(make_scene, tmp_path):
 
 def test_overlap_stop_keeps_partial(make_scene, monkeypatch):
     # Disable the early check so that the run-time monitor must stop the run.
-    monkeypatch.setattr(lmp_inputs, "OVERLAP_CHECK_SPEEDS", 1e-3)
+    monkeypatch.setattr(lmp_design, "OVERLAP_CHECK_SPEEDS", 1e-3)
     sc = make_scene(SOFT, lammps={"tc_over_tau": 0.05, "overlap_max": 1e-3}, s_equilibrate=0.0)
     with pytest.raises(LammpsRunError, match="overlap") as ei:
         run(sc)

@@ -28,7 +28,7 @@ from dataclasses import asdict, dataclass
 from functools import lru_cache
 from typing import Any
 
-from granlmp.lammps.inputs import contact_over_tau, contact_time
+from granlmp.lammps.run_design import contact_over_tau, contact_time
 from granlmp.scene import Scene
 from granlmp.theory.softness import predicted_bias
 

@@ -40,7 +40,7 @@ def _variance(e_lammps: float, dt_over_tc: float) -> float:
 def scene_impurity_terms(scene: Scene) -> ImpurityBias:
     """:class:`granlmp.theory.softness_mixture.ImpurityBias` at the contacts of the Scene's
     LAMMPS run (each pair's t_c and its restitution scatter at its dt/t_c)."""
-    from granlmp.lammps.inputs import design
+    from granlmp.lammps.run_design import design
 
     ds = design(scene, placement="random")  # the pairs only: no lattice start is planned
     ff, f0 = ds.pairs[0], ds.pairs[1]

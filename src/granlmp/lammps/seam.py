@@ -46,7 +46,7 @@ class LammpsEngine:
     def check_scene(self, scene: Scene) -> None:
         """LammpsSettingsError (a SceneError) naming the ``lammps.*`` setting whose
         combination cannot give a faithful run (:func:`granlmp.lammps.inputs.check_settings`)."""
-        from granlmp.lammps.inputs import check_settings
+        from granlmp.lammps.run_design import check_settings
 
         check_settings(scene)
 

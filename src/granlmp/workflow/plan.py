@@ -251,7 +251,7 @@ def lammps_step_for_grid(scene: Scene, notes: list[str]) -> Scene:
     >>> fixed.lammps.dt_over_tc, fixed.lammps.tc < sc.lammps.tc
     (0.1, True)
     """
-    from granlmp.lammps.inputs import SAMPLE_GRID_STEPS, contact_time, largest_dt_over_tc
+    from granlmp.lammps.run_design import SAMPLE_GRID_STEPS, contact_time, largest_dt_over_tc
 
     st = scene.lammps
     top = largest_dt_over_tc(scene)
