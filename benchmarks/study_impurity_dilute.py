@@ -409,7 +409,9 @@ def group(p: Point) -> str:
 def pooled_slopes(measured: list[tuple[Point, list[Row]]]
                   ) -> dict[str, dict[str, tuple[float, float, float, int]]]:
     """group -> quantity -> (weighted mean slope, its error, chi^2 per degree of freedom
-    of one common slope, points) over the points measured at two or more packings."""
+    of one common slope, points) over the points measured at two or more packings; the
+    error is scaled by sqrt(chi^2/dof) where that exceeds 1 (the slopes scatter beyond
+    their errors: the density dependence differs between the points)."""
     by = {p.name: p for p, _ in measured}
     out: dict[str, dict[str, tuple[float, float, float, int]]] = {}
     for q in ("phi", "omega1", "D"):
@@ -421,7 +423,9 @@ def pooled_slopes(measured: list[tuple[Point, list[Row]]]
             w = 1.0 / e**2
             mean = float((w * b).sum() / w.sum())
             chi2 = float((w * (b - mean) ** 2).sum() / max(1, len(b) - 1))
-            out.setdefault(g, {})[q] = (mean, 1.0 / math.sqrt(w.sum()), chi2, len(b))
+            # where one slope does not fit all (chi^2/dof > 1) the scatter sets its error
+            err = math.sqrt(max(1.0, chi2) / w.sum())
+            out.setdefault(g, {})[q] = (mean, err, chi2, len(b))
     return out
 
 
