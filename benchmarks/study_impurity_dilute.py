@@ -299,6 +299,12 @@ def over_reference(p: Point, r: Row, q: str, field: str | None = None
 SLOPE_DEPARTS = 3.0
 
 
+def departs(slope: float, err: float, pooled: tuple[float, ...]) -> bool:
+    """Whether a point's own density slope departs from its group's pooled one (mean,
+    error) by more than SLOPE_DEPARTS standard errors of the difference."""
+    return abs(slope - pooled[0]) > SLOPE_DEPARTS * math.hypot(err, pooled[1])
+
+
 def extrapolate(rows: list[Row], p: Point,
                 pooled: dict[str, tuple[float, float]] | None = None
                 ) -> dict[str, tuple[float, float]]:
@@ -317,8 +323,8 @@ def extrapolate(rows: list[Row], p: Point,
             A = np.column_stack([np.ones_like(x), x]) * np.sqrt(w)[:, None]
             cov = np.linalg.inv(A.T @ A)
             b = cov @ A.T @ (y * np.sqrt(w))
-            if not pooled or q not in pooled or abs(b[1] - pooled[q][0]) > SLOPE_DEPARTS \
-                    * math.hypot(math.sqrt(cov[1, 1]), pooled[q][1]):
+            if not pooled or q not in pooled \
+                    or departs(float(b[1]), math.sqrt(cov[1, 1]), pooled[q]):
                 out[q] = (float(b[0]), float(math.sqrt(cov[0, 0])))
                 continue
         if pooled and q in pooled:
@@ -435,9 +441,11 @@ def print_density(measured: list[tuple[Point, list[Row]]]) -> None:
     print("| quantity | point | d(measured/reference)/d eta |")
     print("|---|---|---|")
     pooled = pooled_slopes(measured)
+    by = {p.name: p for p, _ in measured}
     for q in ("phi", "omega1", "D"):
         for name, b, e in density_slopes(measured, q):
-            print(f"| {q} | {name} | {b:+.3f} ± {e:.3f} |")
+            own = departs(b, e, pooled[group(by[name])][q])
+            print(f"| {q} | {name} | {b:+.3f} ± {e:.3f}{' (own slope)' if own else ''} |")
         for g in sorted(pooled):
             if q in pooled[g]:
                 b, e, chi2, n = pooled[g][q]
