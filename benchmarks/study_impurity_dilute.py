@@ -51,6 +51,7 @@ import numpy as np
 
 from granlmp.analysis import DiffusionAnalysis
 from granlmp.analysis.correlate import autocorrelation
+from granlmp.analysis.estimators import fit_omega1
 from granlmp.edmd import run
 from granlmp.scene import Scene
 from granlmp.theory import (
@@ -167,11 +168,10 @@ def impurity_count(p: Point, eta: float, n_fluid: int) -> tuple[int, float]:
 
 
 def omega1_initial(s: np.ndarray, cvv: np.ndarray, omega1_guess: float) -> float:
-    """-d ln C/ds at s = 0: ln C = -omega1 s + b s^2 through the origin, s < 0.3/omega1."""
-    sel = (s > 0) & (s <= 0.3 / omega1_guess)
-    x, y = s[sel], np.log(np.clip(cvv[sel], 1e-12, None))
-    coef, *_ = np.linalg.lstsq(np.column_stack([x, x * x]), y, rcond=None)
-    return float(-coef[0])
+    """-d ln C/ds at s = 0 (:func:`granlmp.analysis.estimators.fit_omega1`: ln C = -omega1 s
+    + b s^2 through the origin) over s <= 0.3/omega1, where C is still above 1/e."""
+    n = int(np.searchsorted(s, 0.3 / omega1_guess, side="right"))
+    return fit_omega1(s[:n], cvv[:n])
 
 
 def measure(p: Point, eta: float, n_fluid: int, replicas: int, seed: int = 7,

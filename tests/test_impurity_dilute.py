@@ -173,17 +173,17 @@ def test_dilute_phi_and_D_against_converged_theory(point) -> None:
 
 
 def _omega1_initial(trs, omega1_guess):
-    """-d ln C_vv*/ds at s = 0 per replica: a quadratic fit of ln C_vv* over
-    s < 0.3/omega1 (C_vv* averaged over the impurities and time origins)."""
+    """-d ln C_vv*/ds at s = 0 per replica (``fit_omega1``, quadratic through the origin)
+    over s <= 0.3/omega1 (C_vv* averaged over the impurities and time origins)."""
     from granlmp.analysis.correlate import autocorrelation
+    from granlmp.analysis.estimators import fit_omega1
 
     out = []
     for tr in trs:
         acf = autocorrelation(tr.reduced_velocities()).mean(1)
         s = tr.s - tr.s[0]
-        sel = (s > 0) & (s <= 0.3 / omega1_guess)
-        coef = np.polyfit(s[sel], np.log(acf[sel] / acf[0]), 2)
-        out.append(-coef[1])
+        n = int(np.searchsorted(s, 0.3 / omega1_guess, side="right"))
+        out.append(fit_omega1(s[:n], acf[:n] / acf[0]))
     return np.mean(out), np.std(out, ddof=1) / math.sqrt(len(out))
 
 
