@@ -39,7 +39,7 @@ def predicted(p: Point, eta: float, n_fluid: int, count: int) -> tuple[float, fl
     the Scene's units."""
     m = mixture_impurity(p.dim, eta, p.alpha, n_fluid, count, p.mass_ratio, p.size_ratio,
                          p.alpha0)
-    return m.nu - m.zeta / 2.0, m.phi
+    return m.omega1, m.phi
 
 
 def row(p: Point, eta: float, n_fluid: int, count: int, replicas: int, s_max: float,

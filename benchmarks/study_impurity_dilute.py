@@ -247,6 +247,7 @@ REFERENCE = {"phi": "phi_cum", "omega1": "omega1_cum", "D": "D_conv", "zeta": "z
 IMPURITY_TERM_FRACTION = 0.25
 
 
+@functools.cache  # every printed ratio asks for it twice (reference and its uncertainty)
 def impurity_collisions(p: Point, r: Row) -> float:
     """omega1* of a tagged impurity with the row's other impurities as collision partners
     over omega1* without them (Maxwellian mixture HCS, omega1* = nu_eff* - zeta_f*/2,
@@ -256,8 +257,7 @@ def impurity_collisions(p: Point, r: Row) -> float:
     phi/(2 omega1*) moves by its inverse."""
     m = mixture_impurity(p.dim, r.eta, p.alpha, r.n_fluid, r.count, p.mass_ratio,
                          p.size_ratio, p.alpha0)
-    w = m.nu - m.zeta / 2.0
-    return w / (w - m.impurity_share * m.nu)
+    return m.omega1 / m.omega1_fluid_only
 
 
 def reference(p: Point, r: Row, q: str) -> float:
@@ -435,12 +435,13 @@ def pooled_slopes(measured: list[tuple[Point, list[Row]]]
     return out
 
 
-def print_density(measured: list[tuple[Point, list[Row]]]) -> None:
-    """The density dependence: per point, and pooled (weighted mean, with chi^2 per
-    degree of freedom of one common slope) over the points of each dimension and alpha."""
+def print_density(measured: list[tuple[Point, list[Row]]],
+                  pooled: dict[str, dict[str, tuple[float, float, float, int]]]) -> None:
+    """The density dependence: per point, and ``pooled`` (:func:`pooled_slopes`: weighted
+    mean, with chi^2 per degree of freedom of one common slope) over the points of each
+    dimension and alpha."""
     print("| quantity | point | d(measured/reference)/d eta |")
     print("|---|---|---|")
-    pooled = pooled_slopes(measured)
     by = {p.name: p for p, _ in measured}
     for q in ("phi", "omega1", "D"):
         for name, b, e in density_slopes(measured, q):
@@ -555,7 +556,7 @@ def main() -> None:
         print_table(done)
         if any(len(rows) > 1 for _, rows in measured):
             print()
-            print_density(measured)
+            print_density(measured, pooled)
         for r in results:
             if "D" not in r:
                 print(f"{r['point']}: not run, {r['breakdown']}")

@@ -204,8 +204,7 @@ def test_heavy_impurity_omega1_counts_the_other_impurities():
     th = theory_table(3, eta, 0.9, 0.9, M, 1.0)
     mix = mixture_impurity(3, eta, 0.9, n, count, M, 1.0, 0.9)
     tracer = mixture_impurity(3, eta, 0.9, n, 0, M, 1.0, 0.9)
-    w_tr = tracer.nu - tracer.zeta / 2.0
-    factor = (mix.nu - mix.zeta / 2.0) / w_tr
+    factor = mix.omega1 / tracer.omega1
     predicted = th["omega1_cumulant"] * factor
     om = predicted
     trs = _impurity_runs(3, eta, 0.9, M, 1.0, n, count, 96, 8.0 / om + 2.0, 5.0, 0.04 / om,
@@ -213,7 +212,6 @@ def test_heavy_impurity_omega1_counts_the_other_impurities():
     w, w_e = _omega1_initial(trs, om)
     tol = 3.0 * w_e + 0.25 * abs(factor - 1.0) * predicted + 1.7 * eta * predicted
     assert abs(w - predicted) < tol, (w, w_e, predicted, tol)
-    without = th["omega1_cumulant"] * (mix.nu * (1 - mix.impurity_share)
-                                       - mix.zeta / 2.0) / w_tr
+    without = th["omega1_cumulant"] * mix.omega1_fluid_only / tracer.omega1
     assert abs(w - without) > tol, (w, without, tol)   # the term is resolved
     assert w_e < 0.01 * w

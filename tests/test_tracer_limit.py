@@ -11,7 +11,7 @@ import math
 import pytest
 
 from granlmp.analysis.budget import DILUTE_FRACTION, _not_dilute
-from granlmp.theory import D_star, D_star_self, phi_hcs
+from granlmp.theory import D_star, D_star_self, omega1_star, phi_hcs
 from granlmp.theory.tracer_limit import (
     MODEL_FRACTION,
     box_free_D,
@@ -35,6 +35,8 @@ def test_dilute_limit_is_eq_4_7_and_linear_in_x(dim):
     m = mixture_impurity(dim, 0.1, 0.8, 1000, 0, **HARD)
     assert m.D == pytest.approx(D_star(dim, 0.1, 0.8, 0.9, 5.0, 2.0), rel=1e-12)
     assert m.phi == pytest.approx(phi_hcs(dim, 0.1, 0.8, 0.9, 5.0, 2.0), rel=1e-12)
+    assert m.omega1 == pytest.approx(omega1_star(dim, 0.1, 0.8, 0.9, 5.0, 2.0), rel=1e-12)
+    assert m.omega1_fluid_only == m.omega1              # no other impurities to meet
     # ... and the correction vanishes continuously, linearly in x0 = N0/N
     small = [tracer_correction(dim, 0.1, 0.8, n, 1, **HARD).D_factor - 1.0
              for n in (10**6, 2 * 10**6)]

@@ -82,6 +82,17 @@ class MixtureImpurity:
     #: the share of nu_eff* from impurity-impurity collisions
     impurity_share: float
 
+    @property
+    def omega1(self) -> float:
+        """First cumulant of the tagged impurity's VACF, Eq. (4.6) with the mixture's
+        rates: nu_eff* - zeta_f*/2 (D = phi/(2 omega1))."""
+        return self.nu - self.zeta / 2.0
+
+    @property
+    def omega1_fluid_only(self) -> float:
+        """:attr:`omega1` without the impurity-impurity collisions (nu_00* dropped)."""
+        return self.nu * (1.0 - self.impurity_share) - self.zeta / 2.0
+
 
 @dataclass(frozen=True)
 class TracerCorrection:
