@@ -157,10 +157,10 @@ def test_granlmp_run_writes_no_checkpoint_of_a_finished_replica(make_scene, tmp_
     monkeypatch.setattr(engine, "_chunk_hook", hook)
     out = tmp_path / "out"
     with pytest.raises(KeyboardInterrupt):
-        run_scene(sc, "edmd", out, progress=False)
+        run_scene(sc, "edmd", out, progress=False, keep_trajectories=True)
     assert (out / "checkpoint_edmd_r0").exists() and saved[-1] == "sample"
     monkeypatch.setattr(engine, "_chunk_hook", None)
-    run_scene(sc, "edmd", out, progress=False)
+    run_scene(sc, "edmd", out, progress=False, keep_trajectories=True)
     assert "done" not in saved and "sample" in saved
     assert not (out / "checkpoint_edmd_r0").exists()
     assert_identical(ref, Trajectory.load(trajectory_path(out, "edmd", 0)))

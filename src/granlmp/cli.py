@@ -139,7 +139,7 @@ def cmd_run(a: argparse.Namespace) -> int:
     if a.box_series is not None:
         return _run_box_series(scene, a, out)
     res = run_scene(scene, a.engine, out, force=a.force, progress=not a.json and not a.quiet,
-                    dump=a.dump, plots=a.plots)
+                    dump=a.dump, plots=a.plots, keep_trajectories=a.keep_trajectories)
     if not res.homogeneous and not a.allow_inhomogeneous:
         print(f"granlmp: the measured window is not homogeneous "
               f"({', '.join(res.homogeneity_flags)}); D* is not quoted. "
@@ -338,6 +338,10 @@ def _add_run(sub: Any) -> None:
                    help="also write MSD*(s), C_vv*(s) and D*(s) with the theory curves (PNG)")
     r.add_argument("--dump", action="store_true",
                    help="also write replica 0 as a LAMMPS dump (xu yu zu vx vy vz) for MDAnalysis")
+    r.add_argument("--keep-trajectories", action="store_true",
+                   help="keep every replica's tracer positions and velocities at every sample "
+                   "(default: the tracer-averaged MSD* and C_vv* curves the analysis reads, "
+                   "about 2 d N_tracers times less disk)")
     r.add_argument("--box-series", type=int, metavar="K", default=None,
                    help="run K box sizes (the Scene's N the largest) and fit the box law")
     r.add_argument("--json", action="store_true")

@@ -19,6 +19,12 @@ Per sample k (taken on the Scene's s grid after equilibration):
                 (None when they leave out "vacf");
 * ``monitors``  optional per-sample homogeneity measures (name -> array of shape (M,)).
 
+A trajectory kept *without its samples* (``pos`` and ``vel`` None) carries ``curves``
+instead: the tracer-averaged MSD*, <v*(s).v*(0)> and <v*^2> of the replica
+(:class:`TracerCurves`, made by :func:`granlmp.analysis.curves.without_samples`), which is
+all the analysis reads of a replica when replicas are its blocks. ``granlmp run`` keeps
+replicas that way unless asked for the samples (docs/analysis.md, "Results on disk").
+
 The reduced variables of the paper follow without knowing the engine:
 q* = q/l and v* = v/v(t) = v/sqrt(2T) (Eq. 2.26).
 """
@@ -38,6 +44,26 @@ from granlmp.scene import Scene
 FORMAT_VERSION = 1
 
 
+@dataclass(frozen=True)
+class TracerCurves:
+    """One replica's tracer averages over every time origin, at lags 0, ds, ... (M of them).
+
+    ``msd``: MSD*(lag), the mean over tracers of |q*(s + lag) - q*(s)|^2 (None without
+    "msd"); ``acf``: the mean over tracers of v*(s + lag).v*(s) and ``v2`` the mean of
+    |v*|^2 over tracers and samples (None without "vacf"); ``n_tracers`` the tracers
+    averaged over.
+    """
+
+    n_tracers: int
+    msd: np.ndarray | None
+    acf: np.ndarray | None
+    v2: float | None
+
+    @property
+    def n_lags(self) -> int:
+        return int((self.msd if self.msd is not None else self.acf).shape[0])
+
+
 @dataclass
 class Trajectory:
     """Samples of one replica of one Scene, from either engine."""
@@ -54,6 +80,8 @@ class Trajectory:
     replica: int = 0
     monitors: dict[str, np.ndarray] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
+    #: the tracer averages kept instead of ``pos`` and ``vel`` (None when they are kept)
+    curves: TracerCurves | None = None
 
     def __post_init__(self) -> None:
         self.s = np.asarray(self.s, dtype=float)
@@ -64,7 +92,11 @@ class Trajectory:
                 raise ValueError(f"Trajectory.{name} must have shape ({m},), got {arr.shape}")
             setattr(self, name, arr)
         if self.pos is None and self.vel is None:
-            raise ValueError("Trajectory: needs tracer positions or velocities (or both)")
+            if self.curves is None:
+                raise ValueError("Trajectory: needs tracer positions or velocities (or both), "
+                                 "or the tracer curves kept instead of them")
+        if self.curves is not None:
+            self._check_curves(m)
         for name in ("pos", "vel"):
             if getattr(self, name) is None:
                 continue
@@ -78,13 +110,30 @@ class Trajectory:
             raise ValueError("Trajectory.pos and .vel must have the same shape")
         self.monitors = {k: np.asarray(v, dtype=float) for k, v in self.monitors.items()}
 
+    def _check_curves(self, m: int) -> None:
+        c = self.curves
+        if c is None or (c.msd is None and c.acf is None) or (c.acf is None) != (c.v2 is None):
+            raise ValueError("Trajectory.curves: needs msd, acf with v2, or both")
+        for name in ("msd", "acf"):
+            arr = getattr(c, name)
+            if arr is not None and np.shape(arr) != (m,):
+                raise ValueError(f"Trajectory.curves.{name} must have shape ({m},), "
+                                 f"got {np.shape(arr)}")
+
     # ------------------------------------------------------------------ views
     @property
     def n_samples(self) -> int:
         return int(self.s.shape[0])
 
     @property
+    def has_samples(self) -> bool:
+        """False for a replica kept as its tracer curves only (:class:`TracerCurves`)."""
+        return self.pos is not None or self.vel is not None
+
+    @property
     def n_tracers(self) -> int:
+        if not self.has_samples:
+            return int(self.curves.n_tracers)
         return int((self.pos if self.pos is not None else self.vel).shape[1])
 
     @property
@@ -96,14 +145,16 @@ class Trajectory:
         """q* = q/l (Eq. 2.26), with l = 1/(n sigma^(d-1))."""
         if self.pos is None:
             raise ValueError("this trajectory has no positions (the Scene's observables "
-                             "leave out 'msd')")
+                             "leave out 'msd', or it was kept without its samples: "
+                             "granlmp run --keep-trajectories keeps them)")
         return self.pos / self.scene.mean_free_path_unit
 
     def reduced_velocities(self) -> np.ndarray:
         """v* = v/v(t), v(t) = sqrt(2T/m) the fluid thermal speed (Eq. 2.17)."""
         if self.vel is None:
             raise ValueError("this trajectory has no velocities (the Scene's observables "
-                             "leave out 'vacf')")
+                             "leave out 'vacf', or it was kept without its samples: "
+                             "granlmp run --keep-trajectories keeps them)")
         return self.vel / np.sqrt(2.0 * self.T)[:, None, None]
 
     # -------------------------------------------------------------------- I/O
@@ -130,6 +181,12 @@ class Trajectory:
             "format_version": FORMAT_VERSION, "engine": self.engine, "replica": self.replica,
             "scene": self.scene.to_dict(), "meta": self.meta,
         }
+        if self.curves is not None:
+            c = self.curves
+            header["curves"] = {"n_tracers": c.n_tracers, "v2": c.v2}
+            for name in ("msd", "acf"):
+                if getattr(c, name) is not None:
+                    arrays[f"curve__{name}"] = getattr(c, name)
         savez = np.savez_compressed if compress else np.savez
 
         def _w(tmp: str) -> None:
@@ -150,13 +207,21 @@ class Trajectory:
                 raise ValueError(f"{path}: unsupported trajectory format "
                                  f"{header.get('format_version')}")
             monitors = {k[len("monitor__"):]: z[k] for k in z.files if k.startswith("monitor__")}
+            curves = None
+            if "curves" in header:
+                ch = header["curves"]
+                curves = TracerCurves(
+                    n_tracers=int(ch["n_tracers"]), v2=ch["v2"],
+                    msd=z["curve__msd"] if "curve__msd" in z.files else None,
+                    acf=z["curve__acf"] if "curve__acf" in z.files else None)
             return cls(
                 scene=Scene.from_dict(header["scene"], warn=False), engine=header["engine"],
                 s=z["s"], t=z["t"], T=z["T"], lnT_cooled=z["lnT_cooled"],
                 collisions_per_particle=z["collisions_per_particle"],
                 pos=z["pos"] if "pos" in z.files else None,
                 vel=z["vel"] if "vel" in z.files else None,
-                replica=int(header.get("replica", 0)), monitors=monitors, meta=header["meta"])
+                replica=int(header.get("replica", 0)), monitors=monitors, meta=header["meta"],
+                curves=curves)
 
     def write_lammps_dump(self, path: str | Path) -> None:
         """Write the tracers as a LAMMPS text dump (id type xu yu zu vx vy vz; the columns
@@ -167,6 +232,8 @@ class Trajectory:
         field is the sample index, so with that ``dt`` the frame time is s. In 2D,
         zu = vz = 0.
         """
+        if not self.has_samples:
+            raise ValueError("write_lammps_dump: this trajectory was kept without its samples")
         L = self.scene.box_length
         d = self.scene.dim
         n = self.n_tracers

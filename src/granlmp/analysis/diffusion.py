@@ -31,7 +31,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from granlmp.analysis.correlate import autocorrelation, msd
+from granlmp.analysis.correlate import autocorrelation
+from granlmp.analysis.curves import block_means, per_tracer, tracer_curves
 from granlmp.analysis.estimators import (
     Blocks,
     EinsteinEstimator,
@@ -156,29 +157,39 @@ class DiffusionAnalysis:
     def _blocks(self) -> Blocks:
         """The independent blocks: whole replicas when there are MIN_REPLICA_BLOCKS, else
         groups of tracers when there are n_blocks of them, else time blocks."""
+        scene = self.trajectories[0].scene
+        if len(self.trajectories) >= MIN_REPLICA_BLOCKS:
+            kind, blocks = "replicas", self._replica_blocks()
+        else:
+            kind, blocks = self._sample_blocks()
+        lags = min(b[3] for b in blocks)
+        w = np.array([b[4] for b in blocks], dtype=float)    # tracer-samples per block
+        return Blocks(
+            kind=kind, s=np.arange(lags) * self.ds, w=w / w.sum(),
+            msd=None if blocks[0][0] is None else np.array([b[0][:lags] for b in blocks]),
+            acf=None if blocks[0][1] is None else np.array([b[1][:lags] for b in blocks]),
+            v2=None if blocks[0][2] is None else np.array([b[2] for b in blocks]),
+            dim=scene.dim, ds=self.ds)
+
+    def _sample_blocks(self) -> tuple[str, list[tuple]]:
+        """Fewer replicas than MIN_REPLICA_BLOCKS: blocks of tracers or of time, from the
+        samples (only what the Scene observes: positions for "msd", velocities for
+        "vacf")."""
         m = self.n_frames
         scene = self.trajectories[0].scene
-        # Only what the Scene observes is computed: positions for "msd", velocities for
-        # "vacf".
+        if not all(tr.has_samples for tr in self.trajectories):
+            raise ValueError(
+                f"trajectories: {len(self.trajectories)} replicas, fewer than "
+                f"{MIN_REPLICA_BLOCKS}, are analysed in blocks of tracers or time, which "
+                "needs their samples; these were kept without them")
         q = [tr.reduced_positions()[:m] for tr in self.trajectories] \
             if "msd" in scene.observables else None
         v = [tr.reduced_velocities()[:m] for tr in self.trajectories] \
             if "vacf" in scene.observables else None
         n_tr = self.trajectories[0].n_tracers * len(self.trajectories)
-        if len(self.trajectories) >= MIN_REPLICA_BLOCKS:
-            kind, blocks = "replicas", self._replica_blocks(q, v)
-        elif n_tr >= self.n_blocks:
-            kind, blocks = "tracers", self._tracer_blocks(q, v)
-        else:
-            kind, blocks = "time", self._time_blocks(q, v, self._n_time_blocks(v))
-        lags = min(b[3] for b in blocks)
-        w = np.array([b[4] for b in blocks], dtype=float)    # tracer-samples per block
-        return Blocks(
-            kind=kind, s=np.arange(lags) * self.ds, w=w / w.sum(),
-            msd=None if q is None else np.array([b[0][:lags] for b in blocks]),
-            acf=None if v is None else np.array([b[1][:lags] for b in blocks]),
-            v2=None if v is None else np.array([b[2] for b in blocks]),
-            dim=scene.dim, ds=self.ds)
+        if n_tr >= self.n_blocks:
+            return "tracers", self._tracer_blocks(q, v)
+        return "time", self._time_blocks(q, v, self._n_time_blocks(v))
 
     def _n_time_blocks(self, v: list[np.ndarray] | None) -> int:
         """Few tracers: as many time blocks as keep each >= 30/omega1 long (the MSD fit
@@ -252,24 +263,10 @@ class DiffusionAnalysis:
 
     # -------------------------------------------------------------- blocks
     # Each block is (MSD, <v*(s).v*(0)>, <v*^2>, lags, tracer-samples); the MSD entry is
-    # None without positions, the velocity entries None without velocities.
-    @staticmethod
-    def _per_tracer(q: list[np.ndarray] | None, v: list[np.ndarray] | None,
-                    sl: slice = slice(None)) -> tuple[Any, Any, Any]:
-        ms = np.concatenate([msd(x[sl]) for x in q], axis=1) if q is not None else None
-        ac = np.concatenate([autocorrelation(x[sl]) for x in v], axis=1) \
-            if v is not None else None
-        v2 = np.concatenate([(x[sl] ** 2).sum(-1).mean(0) for x in v]) \
-            if v is not None else None
-        return ms, ac, v2
-
-    @staticmethod
-    def _block(ms: Any, ac: Any, v2: Any, cols: Any, lags: int) -> tuple:
-        """One block from per-tracer arrays: the mean over tracer columns ``cols``."""
-        n = (ms if ms is not None else ac)[:, cols].shape[1]
-        return (ms[:, cols].mean(1) if ms is not None else None,
-                ac[:, cols].mean(1) if ac is not None else None,
-                float(v2[cols].mean()) if v2 is not None else None, lags, lags * n)
+    # None without positions, the velocity entries None without velocities
+    # (granlmp.analysis.curves).
+    _per_tracer = staticmethod(per_tracer)
+    _block = staticmethod(block_means)
 
     def _tracer_blocks(self, q: list[np.ndarray] | None,
                        v: list[np.ndarray] | None) -> list[tuple]:
@@ -278,12 +275,14 @@ class DiffusionAnalysis:
         return [self._block(ms, ac, v2, g, self.n_frames)
                 for g in np.array_split(np.arange(n), self.n_blocks)]
 
-    def _replica_blocks(self, q: list[np.ndarray] | None,
-                        v: list[np.ndarray] | None) -> list[tuple]:
-        return [self._block(*self._per_tracer(None if q is None else [q[k]],
-                                               None if v is None else [v[k]]),
-                            slice(None), self.n_frames)
-                for k in range(len(self.trajectories))]
+    def _replica_blocks(self) -> list[tuple]:
+        """One block per replica, from its tracer curves (computed from its samples, or
+        kept instead of them), cut to the common lag count."""
+        blocks = []
+        for tr in self.trajectories:  # a replica kept as curves cannot be cut (ValueError)
+            c = tracer_curves(tr, self.n_frames)
+            blocks.append((c.msd, c.acf, c.v2, self.n_frames, self.n_frames * c.n_tracers))
+        return blocks
 
     def _time_blocks(self, q: list[np.ndarray] | None, v: list[np.ndarray] | None,
                      n_blocks: int) -> list[tuple]:

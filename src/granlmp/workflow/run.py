@@ -3,7 +3,10 @@
 Layout of an output folder::
 
     OUT/scene.toml                      the Scene that was run
-    OUT/trajectory_<engine>_r<k>.npz    one per replica (exact, reloadable)
+    OUT/trajectory_<engine>_r<k>.npz    one per replica (exact, reloadable): its time series,
+                                        monitors and tracer curves, and with
+                                        ``keep_trajectories`` (or fewer than 4 replicas)
+                                        the tracer samples instead of the curves
     OUT/trajectory_<engine>_r0.lammpstrj the first replica as a LAMMPS dump (MDAnalysis)
     OUT/results_<engine>.json           analysis + theory (written last, atomically)
     OUT/*.png                           MSD*(s), C_vv*(s), D*(s) with the theory curves
@@ -15,6 +18,13 @@ complete, and names the same Scene hash, engine and code version. Anything else
 (a partial or corrupted file, another Scene) is recomputed, never silently used.
 Finished replica trajectories are reused the same way, so an interrupted multi-
 replica run resumes at the first missing replica.
+
+A replica is kept as its tracer curves (:func:`granlmp.analysis.curves.without_samples`)
+unless the samples are asked for (``keep_trajectories``, ``granlmp run
+--keep-trajectories``) or the Scene has fewer than
+:data:`~granlmp.analysis.diffusion.MIN_REPLICA_BLOCKS` replicas (its blocks are then
+groups of tracers or of time, which need the samples). The analysis, re-analysis with
+another window and the figures read either the same way, with the same numbers.
 """
 
 from __future__ import annotations
@@ -26,6 +36,8 @@ from pathlib import Path
 
 from granlmp._version import __version__
 from granlmp.analysis import DiffusionAnalysis, Results
+from granlmp.analysis.curves import without_samples
+from granlmp.analysis.diffusion import MIN_REPLICA_BLOCKS
 from granlmp.engines import get_engine, run_engine
 from granlmp.engines import run_engine as _registered_run_engine
 from granlmp.io import atomic_write_text, strict_json
@@ -63,7 +75,8 @@ def load_cached(out_dir: Path, scene: Scene, engine: str) -> RunSummary | None:
     return RunSummary.from_dict(res) if ok else None
 
 
-def _load_replica(path: Path, scene: Scene, engine: str) -> Trajectory | None:
+def _load_replica(path: Path, scene: Scene, engine: str,
+                  need_samples: bool = False) -> Trajectory | None:
     if not path.exists():
         return None
     try:
@@ -71,6 +84,8 @@ def _load_replica(path: Path, scene: Scene, engine: str) -> Trajectory | None:
     except Exception:  # noqa: BLE001 - any unreadable file is simply recomputed
         return None
     if tr.engine != engine or tr.scene.key() != scene.key() or not tr.complete:
+        return None
+    if need_samples and not tr.has_samples:
         return None
     if tr.meta.get("code_version") not in (None, __version__):
         return None
@@ -122,8 +137,13 @@ def mpi_world_size() -> int:
 
 def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
               progress: bool = True, plots: bool = False, dump: bool = False,
-              writer: bool | None = None, workers: int | None = None) -> RunSummary:
+              writer: bool | None = None, workers: int | None = None,
+              keep_trajectories: bool = False) -> RunSummary:
     """Run (or reuse) every replica of ``scene`` with ``engine`` and analyse them.
+
+    ``keep_trajectories``: keep every replica's tracer samples (positions and velocities
+    at every sample) instead of its tracer curves; replicas kept without them are run
+    again, and the analysis is redone rather than read from the results file.
 
     ``writer``: whether this process writes the files; by default rank 0 of an mpirun
     (every rank of a domain-decomposed LAMMPS run gets the same result). A sweep worker
@@ -132,7 +152,7 @@ def run_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = Fals
     engine); the results are those of the serial loop.
     """
     return analyse_scene(scene, engine, out_dir, force, progress, plots, dump, writer,
-                         workers)[0]
+                         workers, keep_trajectories)[0]
 
 
 def pure_reference(scene: Scene, engine: str, out: Path, force: bool = False,
@@ -152,26 +172,36 @@ def pure_reference(scene: Scene, engine: str, out: Path, force: bool = False,
     return None if z is None or dz is None else (float(z), float(dz))
 
 
+def keeps_samples(scene: Scene, keep_trajectories: bool = False) -> bool:
+    """Whether a run keeps its replicas' tracer samples: when asked, or when the Scene has
+    fewer replicas than the analysis needs to use them as blocks."""
+    return keep_trajectories or scene.n_replicas < MIN_REPLICA_BLOCKS
+
+
 def replica_trajectories(scene: Scene, engine: str, out: Path, force: bool = False,
                          progress: bool = False, root: bool = True, dump: bool = False,
-                         workers: int | None = None) -> list[Trajectory]:
+                         workers: int | None = None,
+                         keep_trajectories: bool = False) -> list[Trajectory]:
     """Every replica of ``scene``: loaded from ``out`` where a valid trajectory is kept,
     otherwise run (in parallel processes where the engine allows, resuming from a
-    checkpoint) and saved by the writing rank ``root``."""
+    checkpoint) and saved by the writing rank ``root``, as its tracer curves unless
+    :func:`keeps_samples`."""
     if root:
         scene.save(out / "scene.toml")
+    samples = keeps_samples(scene, keep_trajectories)
     slots: list[Trajectory | None] = []
     for k in range(scene.n_replicas):  # replicas are independent streams (seed, replica)
         slots.append(None if force else _load_replica(trajectory_path(out, engine, k),
-                                                      scene, engine))
+                                                      scene, engine, samples))
     missing = [k for k, tr in enumerate(slots) if tr is None]
     if missing:  # SceneError naming the engine's setting before any replica starts
         get_engine(engine).check_scene(scene)
 
     def keep(k: int, tr: Trajectory) -> None:
-        slots[k] = tr
+        kept = tr if samples else without_samples(tr)
+        slots[k] = kept
         if root:
-            tr.save(trajectory_path(out, engine, k))
+            kept.save(trajectory_path(out, engine, k))
             ck = replica_checkpoint_path(out, engine, k)
             if ck.exists():
                 ck.unlink()
@@ -215,15 +245,15 @@ def _final_checkpoint_kw(engine: str, root: bool) -> dict[str, bool]:
 
 def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = False,
                   progress: bool = True, plots: bool = False, dump: bool = False,
-                  writer: bool | None = None,
-                  workers: int | None = None) -> tuple[RunSummary, Results | None]:
+                  writer: bool | None = None, workers: int | None = None,
+                  keep_trajectories: bool = False) -> tuple[RunSummary, Results | None]:
     """:func:`run_scene`, also returning the analysis results it computed (None when the
     summary came from the cache), so that a caller needing the curves does not analyse
     the trajectories again."""
     out = Path(out_dir)
     root = (mpi_rank() == 0) if writer is None else writer
     out.mkdir(parents=True, exist_ok=True)
-    if not force:
+    if not force and not keep_trajectories:
         cached = load_cached(out, scene, engine)
         if cached is not None:
             cached.cached = True
@@ -234,7 +264,8 @@ def analyse_scene(scene: Scene, engine: str, out_dir: str | Path, force: bool = 
                 cached.plots = plot_saved(paths, scene, engine, cached.theory, out)
             return cached, None
     trajs = replica_trajectories(scene, engine, out, force=force, progress=progress, root=root,
-                                 dump=dump, workers=workers)
+                                 dump=dump, workers=workers,
+                                 keep_trajectories=keep_trajectories)
     analysis = DiffusionAnalysis(trajs).run()
     # impurities: the pure fluid's measured cooling rate is the not_dilute reference
     zeta_ref = pure_reference(scene, engine, out, force, progress, root)
