@@ -126,6 +126,14 @@ trs = [run_engine("edmd", sc, replica=k, progress=False, checkpoint=out / f"ck{k
 t["engine_with_checkpoints"] = clock() - c
 t["engine_cpu_s"] = sum(tr.meta["cpu_s"] for tr in trs)
 c = clock()
+try:  # the replicas as granlmp run keeps them, where the tree has tracer curves
+    from granlmp.analysis.curves import without_samples
+    if not wr.keeps_samples(sc):
+        trs = [without_samples(tr) for tr in trs]
+except ImportError:
+    pass
+t["tracer_curves"] = clock() - c
+c = clock()
 for k, tr in enumerate(trs):
     tr.save(wr.trajectory_path(out, "edmd", k))
 t["trajectory_files"] = clock() - c
