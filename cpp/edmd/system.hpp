@@ -44,6 +44,7 @@
 #include "collision_rule.hpp"
 #include "hugealloc.hpp"
 #include "tc_model.hpp"
+#include "unit_circle.hpp"
 #include "watchdog.hpp"
 
 namespace edmd {

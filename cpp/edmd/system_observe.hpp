@@ -107,7 +107,8 @@ inline void System<D>::all_velocities(double* out) const {
 template <int D>
 inline void System<D>::monitors(double& transverse, double& sk) const {
   const double t = tau_sample_;
-  const double kk = 2.0 * M_PI / box_;
+  const double turns = 1.0 / box_;  // k x_a = 2 pi x_a/L
+  const UnitCircle& circle = UnitCircle::get();
   // For each axis a: J_b = sum m v_b e^{i k x_a}, rho = sum e^{i k x_a}.
   double jr[D][D] = {}, ji[D][D] = {}, rr[D] = {}, ri[D] = {};
   double norm = 0;
@@ -119,7 +120,8 @@ inline void System<D>::monitors(double& transverse, double& sk) const {
     for (int k = 0; k < D; ++k) v2 += hot[i].v[k] * hot[i].v[k];
     norm += m * m * v2;
     for (int a = 0; a < D; ++a) {
-      double sn = std::sin(kk * x[a]), cs = std::cos(kk * x[a]);
+      double sn, cs;
+      circle.sincos_turns(x[a] * turns, sn, cs);
       rr[a] += cs;
       ri[a] += sn;
       for (int b = 0; b < D; ++b) {
