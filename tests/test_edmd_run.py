@@ -90,6 +90,38 @@ def test_monitors_match_definition(make_scene, dim):
     assert 0.0 < ratio < 20 and 0.0 < sk < 20
 
 
+def test_sample_into_writes_what_the_getters_return(make_scene):
+    """One call writes row k of the tracer buffers and element k of the monitor buffers,
+    bit for bit what tracer_positions, tracer_velocities and monitors return; a buffer it
+    cannot write in place is refused with its name."""
+    from granlmp.edmd import build_system
+
+    sc = make_scene(IMPURITY)
+    s = build_system(sc)
+    s.advance_collisions(1000)
+    assert s.advance_to_s(s.s + 0.2)
+    idx = np.arange(sc.n_particles, sc.n_total, dtype=np.int32)
+    m, d = len(idx), sc.dim
+    pos, vel, tr, sk = np.zeros((3, m, d)), np.zeros((3, m, d)), np.zeros(3), np.zeros(3)
+    s.sample_into(1, idx, pos, vel, tr, sk)
+    mon = s.monitors()
+    assert pos[1].tobytes() == s.tracer_positions(idx).tobytes()
+    assert vel[1].tobytes() == s.tracer_velocities(idx).tobytes()
+    assert (tr[1], sk[1]) == (mon["transverse_ratio"], mon["structure_factor_kmin"])
+    assert not pos[[0, 2]].any() and not vel[[0, 2]].any() and tr[0] == sk[2] == 0.0
+    s.sample_into(2, idx, None, vel, None, None)  # None: not sampled
+    assert vel[2].tobytes() == vel[1].tobytes() and not pos[2].any() and tr[2] == 0.0
+    bad = {"pos": np.zeros((3, m, d), dtype=np.float32),            # would be a copy
+           "vel": np.zeros((3, d, m)).transpose(0, 2, 1),             # not C-contiguous
+           "transverse": np.zeros((3, 2))}                            # wrong shape
+    for name, buf in bad.items():
+        args = {"pos": None, "vel": None, "transverse": None, "sk": None, name: buf}
+        with pytest.raises(ValueError, match=name):
+            s.sample_into(0, idx, **args)
+    with pytest.raises(ValueError, match="sk: sample out of range"):
+        s.sample_into(3, idx, None, None, None, sk)
+
+
 def test_same_seed_bit_identical_and_replicas_differ(make_scene, monkeypatch):
     sc = make_scene(IMPURITY)
     a, b = run(sc), run(sc)

@@ -3,6 +3,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <initializer_list>
 #include <memory>
 #include <optional>
 
@@ -78,6 +79,24 @@ IArr check_index(IArr idx, int n) {
   for (py::ssize_t a = 0; a < r.shape(0); ++a)
     if (r(a) < 0 || r(a) >= n) throw std::invalid_argument("particle index out of range");
   return idx;
+}
+
+// Element k of an output buffer: a writeable, C-contiguous float64 array whose trailing
+// shape is `tail` (checked; never a converted copy, which would drop what is written).
+double* buffer_row(const py::object& buf, py::ssize_t k, std::initializer_list<py::ssize_t> tail,
+                   const char* name) {
+  if (!py::isinstance<py::array>(buf)) throw std::invalid_argument(std::string(name) + ": not an array");
+  auto a = py::reinterpret_borrow<py::array>(buf);
+  const bool ok = a.dtype().is(py::dtype::of<double>()) && a.writeable() &&
+                  (a.flags() & py::array::c_style) && a.ndim() == (py::ssize_t)tail.size() + 1;
+  if (!ok) throw std::invalid_argument(std::string(name) + ": needs a writeable C-contiguous float64 array");
+  py::ssize_t stride = 1, axis = 1;
+  for (py::ssize_t t : tail) {
+    if (a.shape(axis++) != t) throw std::invalid_argument(std::string(name) + ": wrong shape");
+    stride *= t;
+  }
+  if (k < 0 || k >= a.shape(0)) throw std::invalid_argument(std::string(name) + ": sample out of range");
+  return static_cast<double*>(a.mutable_data()) + k * stride;
 }
 
 // Eq. (2.1) applied to one pair, for testing the rule on its own (see collision_rule.hpp).
@@ -266,7 +285,32 @@ void bind_sampling(py::class_<PySystem>& c) {
              d["structure_factor_kmin"] = sk;
              return d;
            },
-           "Homogeneity monitors at the sample time (O(N)).");
+           "Homogeneity monitors at the sample time (O(N)).")
+      .def("sample_into",
+           [](const PySystem& s, py::ssize_t k, IArr idx, const py::object& pos,
+              const py::object& vel, const py::object& transverse, const py::object& sk) {
+             check_index(idx, s.n_);
+             const py::ssize_t m = idx.shape(0), d = s.dim_;
+             double* p = pos.is_none() ? nullptr : buffer_row(pos, k, {m, d}, "pos");
+             double* v = vel.is_none() ? nullptr : buffer_row(vel, k, {m, d}, "vel");
+             double* t = transverse.is_none() ? nullptr : buffer_row(transverse, k, {}, "transverse");
+             double* q = sk.is_none() ? nullptr : buffer_row(sk, k, {}, "sk");
+             s.with([&](auto& x) {
+               if (p != nullptr) x.tracer_positions(idx.data(), (int)m, p);
+               if (v != nullptr) x.velocities_of(idx.data(), (int)m, v);
+               if (t != nullptr || q != nullptr) {
+                 double tr = 0, sf = 0;
+                 x.monitors(tr, sf);
+                 if (t != nullptr) *t = tr;
+                 if (q != nullptr) *q = sf;
+               }
+             });
+           },
+           py::arg("k"), py::arg("index"), py::arg("pos"), py::arg("vel"),
+           py::arg("transverse"), py::arg("sk"),
+           "Sample k written in place (what tracer_positions, tracer_velocities and monitors "
+           "return): row k of pos and vel ((M, m, dim)) and element k of transverse and sk "
+           "((M,)), each a writeable C-contiguous float64 array or None to skip it.");
 }
 
 // Checkpoint state and memory use.

@@ -253,14 +253,9 @@ class _Runner:
         o["lnT_cooled"][k] = math.log(T) + (float(sysm.accum_log) - self.prog["accum0"])
         o["collisions_per_particle"][k] = 2.0 * (int(sysm.collisions) - self.prog["coll0"]) \
             / self.n_total
-        if "pos" in o:
-            o["pos"][k] = sysm.tracer_positions(self.tracers)
-        if "vel" in o:
-            o["vel"][k] = sysm.tracer_velocities(self.tracers)
-        if self.monitor_on:
-            mon = sysm.monitors()
-            o["transverse_ratio"][k] = mon["transverse_ratio"]
-            o["structure_factor_kmin"][k] = mon["structure_factor_kmin"]
+        # one call writes the tracers and monitors of sample k in place (no temporaries)
+        sysm.sample_into(k, self.tracers, o.get("pos"), o.get("vel"),
+                         o.get("transverse_ratio"), o.get("structure_factor_kmin"))
 
     def _trajectory(self) -> Trajectory:
         sc, sysm, o = self.scene, self.system, self.out
