@@ -20,6 +20,11 @@ child process timed with ``time.process_time``: the imports of a run, the engine
 the checkpoint writes ``granlmp run`` asks for) and its own ``cpu_s``, the trajectory
 files, the analysis, the summary (theory table, error budget, homogeneity) and the plots.
 
+``--in-process`` times ``granlmp.workflow.run.run_scene`` inside one child per Scene and
+tree instead, after an untimed run of the same Scene (imports, compiled modules and the
+theory table then paid once, as in ``granlmp demo`` or a sweep worker): the median of
+``--repeat`` runs, each in a fresh output folder.
+
 Scenes: ``--scene FILE`` (repeatable), ``--demo`` (the eight planned states of ``granlmp
 demo``), default the planned 2% Scene at packing 0.1, alpha 0.8 (``granlmp plan --dim 3
 --packing-fraction 0.1 --alpha 0.8 --target-error 0.02 --engine edmd``).
@@ -151,6 +156,37 @@ print(json.dumps(t))
 """
 
 
+#: the child of ``--in-process``: argv = scene file, output folder, repeats; prints the
+#: median run CPU, its engine CPU and disk MB as one JSON object
+IN_PROCESS = r"""
+import json, statistics, sys, time
+from pathlib import Path
+from granlmp.scene import Scene
+from granlmp.workflow.run import run_scene
+sc, out, k = Scene.load(sys.argv[1], warn=False), Path(sys.argv[2]), int(sys.argv[3])
+run_scene(sc, "edmd", out / "warm", progress=False)
+rows = []
+for r in range(k):
+    c = time.process_time()
+    res = run_scene(sc, "edmd", out / f"r{r}", progress=False)
+    disk = sum(p.stat().st_size for p in (out / f"r{r}").rglob("*") if p.is_file())
+    rows.append((time.process_time() - c, float(res.cpu_s), disk / 1e6))
+print(json.dumps([statistics.median(x) for x in zip(*rows)]))
+"""
+
+
+def in_process(scene: Path, src: Path, repeat: int, cold: bool = False) -> Cost:
+    """Median CPU of ``run_scene`` on ``scene`` in one warmed-up process (``IN_PROCESS``)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        env = _env(src, tmp, cold)
+        r = subprocess.run([sys.executable, "-c", IN_PROCESS, str(scene), tmp, str(repeat)],
+                           env=env, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"in-process runs of {scene} with {src} failed:\n{r.stderr}")
+    cpu, engine, disk = json.loads(r.stdout.splitlines()[-1])
+    return Cost(scene.name, str(src), cpu, engine, disk)
+
+
 def phases(scene: Path, src: Path, cold: bool = False) -> dict[str, float]:
     """CPU seconds of each part of one run of ``scene`` (see ``PHASES``)."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -192,6 +228,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="runs per Scene and tree (median)")
     ap.add_argument("--plots", action="store_true", help="pass --plots to granlmp run")
     ap.add_argument("--phases", action="store_true", help="CPU of each part of one run")
+    ap.add_argument("--in-process", action="store_true", help="time run_scene in one "
+                    "warmed-up process per Scene and tree (imports paid once)")
     ap.add_argument("--json", action="store_true", help="one JSON object per row")
     ap.add_argument("--cold-cache", action="store_true", help="every run with an empty "
                     "GRANLMP_CACHE_DIR (the theory table computed, as in a first run)")
@@ -217,7 +255,9 @@ def main(argv: list[str] | None = None) -> int:
                     print(json.dumps({"scene": scene.name, "src": str(s), **cpu}))
             return 0
         rows = []
-        for scene in scenes(a, Path(tmp)):
+        for scene in scenes(a, Path(tmp)) if a.in_process else []:
+            rows += [in_process(scene, s, a.repeat, a.cold_cache) for s in srcs]
+        for scene in [] if a.in_process else scenes(a, Path(tmp)):
             runs: dict[Path, list[Cost]] = {s: [] for s in srcs}
             for s in srcs if a.pyc else []:  # compiles what the run imports
                 run_once(scene, s, extra, a.cold_cache)
