@@ -82,7 +82,7 @@ def tracer_curves(tr: Trajectory, m: int | None = None) -> TracerCurves:
 
 def without_samples(tr: Trajectory) -> Trajectory:
     """``tr`` with its tracer samples replaced by :func:`tracer_curves` (the time series,
-    monitors and metadata kept): about 2 n_tracers d times smaller."""
+    monitors and metadata kept): its tracer arrays 2 d n_tracers times smaller."""
     if not tr.has_samples:
         return tr
     return dataclasses.replace(tr, pos=None, vel=None, curves=tracer_curves(tr))
