@@ -264,15 +264,12 @@ class DiffusionAnalysis:
     # -------------------------------------------------------------- blocks
     # Each block is (MSD, <v*(s).v*(0)>, <v*^2>, lags, tracer-samples); the MSD entry is
     # None without positions, the velocity entries None without velocities
-    # (granlmp.analysis.curves).
-    _per_tracer = staticmethod(per_tracer)
-    _block = staticmethod(block_means)
-
+    # (granlmp.analysis.curves.block_means).
     def _tracer_blocks(self, q: list[np.ndarray] | None,
                        v: list[np.ndarray] | None) -> list[tuple]:
-        ms, ac, v2 = self._per_tracer(q, v)                 # (M, n) per tracer
+        ms, ac, v2 = per_tracer(q, v)  # (M, n) per tracer
         n = (ms if ms is not None else ac).shape[1]
-        return [self._block(ms, ac, v2, g, self.n_frames)
+        return [block_means(ms, ac, v2, g, self.n_frames)
                 for g in np.array_split(np.arange(n), self.n_blocks)]
 
     def _replica_blocks(self) -> list[tuple]:
@@ -291,7 +288,7 @@ class DiffusionAnalysis:
             raise ValueError(
                 f"n_blocks: {n_blocks} time blocks of {length} samples are too short; "
                 "use more tracers, replicas or samples")
-        return [self._block(*self._per_tracer(q, v, slice(k * length, (k + 1) * length)),
+        return [block_means(*per_tracer(q, v, slice(k * length, (k + 1) * length)),
                             slice(None), length)
                 for k in range(n_blocks)]
 
