@@ -255,9 +255,10 @@ def main(argv: list[str] | None = None) -> int:
                     print(json.dumps({"scene": scene.name, "src": str(s), **cpu}))
             return 0
         rows = []
-        for scene in scenes(a, Path(tmp)) if a.in_process else []:
-            rows += [in_process(scene, s, a.repeat, a.cold_cache) for s in srcs]
-        for scene in [] if a.in_process else scenes(a, Path(tmp)):
+        for scene in scenes(a, Path(tmp)):
+            if a.in_process:
+                rows += [in_process(scene, s, a.repeat, a.cold_cache) for s in srcs]
+                continue
             runs: dict[Path, list[Cost]] = {s: [] for s in srcs}
             for s in srcs if a.pyc else []:  # compiles what the run imports
                 run_once(scene, s, extra, a.cold_cache)
