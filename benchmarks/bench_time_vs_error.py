@@ -94,7 +94,7 @@ def bench_scene(name: str, base: dict, out: Path, lammps_grid: list[tuple[float,
 def lammps_default(base: dict) -> tuple[float, float]:
     """The (tc_over_tau, dt_over_tc) a Scene without a [lammps] table runs with (its
     contact time in mean free times at the Scene's density)."""
-    from granlmp.lammps.inputs import contact_over_tau
+    from granlmp.lammps.run_design import contact_over_tau
 
     sc = Scene.from_dict(base, warn=False)
     return contact_over_tau(sc), float(sc.lammps.dt_over_tc)
@@ -206,7 +206,7 @@ def plot(rows: list[dict], path: Path) -> None:
 SCAN = [(1.0, 0.1), (2.0, 0.1), (4.0, 0.1), (1.0, 0.2), (2.0, 0.2)]
 #: --packing: the Scene at each packing; samples every 0.1 in s (0.2 from packing 0.2 on,
 #: where a step advances s further), so that every SCAN setting keeps its samples 120
-#: steps apart (lammps.inputs.largest_dt_over_tc) and both engines sample alike.
+#: steps apart (lammps.run_design.largest_dt_over_tc) and both engines sample alike.
 PACKING_SCENE = {"dim": 3, "n_particles": 500, "alpha": 0.9, "cooling": "rescaled",
                  "s_equilibrate": 3.0, "s_max": 10.0}
 
@@ -251,8 +251,9 @@ def atom_step_cpu(scene: Scene, steps: int = 20_000) -> float:
     import tempfile
     import time
 
-    from granlmp.lammps.inputs import SETUP_END_MARKER, contact_over_tau, write_input
+    from granlmp.lammps.inputs import SETUP_END_MARKER, write_input
     from granlmp.lammps.loader import new_lammps
+    from granlmp.lammps.run_design import contact_over_tau
 
     with tempfile.TemporaryDirectory() as tmp:
         text = write_input(scene, Path(tmp) / "in.lmp").read_text()
@@ -276,7 +277,7 @@ def bench_packing(phi: float, scan: list[tuple[float, float]], replicas: int, se
                   impurity: tuple[float, ...] | None, out: Path) -> list[dict]:
     """One repeat at packing ``phi``: the event-driven engine, then LAMMPS at each
     (multiple of lammps.tc's default, dt_over_tc) of ``scan``, on the same Scene."""
-    from granlmp.lammps.inputs import contact_over_tau
+    from granlmp.lammps.run_design import contact_over_tau
     from granlmp.settings import TC_REFERENCE
 
     base = packing_base(phi, seed, replicas, impurity)

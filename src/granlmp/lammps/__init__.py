@@ -22,8 +22,9 @@ from .calibration import calibrate
 from .checkpoint import LammpsCheckpointWarning
 from .engine import run
 from .errors import LammpsRunError, LammpsSettingsError, LammpsUnavailable
-from .inputs import design, write_input
+from .inputs import write_input
 from .loader import load_lammps
+from .run_design import design
 
 __all__ = ["calibrate", "design", "load_lammps", "run", "write_input", "LammpsCheckpointWarning",
            "LammpsRunError", "LammpsSettingsError", "LammpsUnavailable"]

@@ -2,7 +2,7 @@
 hard-sphere limit reads (:class:`granlmp.theory.softness.SoftnessBias`).
 
 Each pair's contact time, reduced mass, contact distance and restitution scatter are those
-of the run itself (:func:`granlmp.lammps.inputs.design`, its ``active_pairs``), so a
+of the run itself (:func:`granlmp.lammps.run_design.design`, its ``active_pairs``), so a
 per-pair contact time is followed as the design sets it; the bias is
 :func:`granlmp.theory.softness_mixture.impurity_bias` (tracer limit, docs/softness.md
 "The impurity in the tracer limit").

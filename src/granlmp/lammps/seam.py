@@ -45,7 +45,8 @@ class LammpsEngine:
 
     def check_scene(self, scene: Scene) -> None:
         """LammpsSettingsError (a SceneError) naming the ``lammps.*`` setting whose
-        combination cannot give a faithful run (:func:`granlmp.lammps.inputs.check_settings`)."""
+        combination cannot give a faithful run
+        (:func:`granlmp.lammps.run_design.check_settings`)."""
         from granlmp.lammps.run_design import check_settings
 
         check_settings(scene)
@@ -53,7 +54,8 @@ class LammpsEngine:
     def cost_inputs(self, scene: Scene) -> CostInputs:
         """Atom-steps per replica: the equilibration and production steps of
         :func:`granlmp.lammps.inputs.run_counts`."""
-        from granlmp.lammps.inputs import design, run_counts
+        from granlmp.lammps.inputs import run_counts
+        from granlmp.lammps.run_design import design
 
         c = run_counts(design(scene))
         return CostInputs(work=float(scene.n_total * (c["nequil"] + c["nprod"])),

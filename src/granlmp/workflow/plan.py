@@ -34,7 +34,7 @@ numbers are the defaults of :class:`PlanRules`):
 * the LAMMPS step is refined for the sample grid in every plan (:func:`lammps_step_for_grid`;
   the event-driven engine ignores it, and the planned Scene also runs in LAMMPS), but
   only the planned engine is validated: ``engine="lammps"`` checks the planned Scene
-  (:func:`granlmp.lammps.inputs.check_settings`); for an event-driven plan a LAMMPS
+  (:func:`granlmp.lammps.run_design.check_settings`); for an event-driven plan a LAMMPS
   refusal is a note beside the LAMMPS CPU, never an error;
 * CPU from :mod:`granlmp.workflow.cost_model` (calibrated on the machine it runs on,
   cached); a plan above ``cpu_cap_s`` (3600 CPU s) is reported as not reachable (a slowly
@@ -238,7 +238,7 @@ def base_scene(dim: int, packing_fraction: float, alpha: float, alpha0: float | 
 
 def lammps_step_for_grid(scene: Scene, notes: list[str]) -> Scene:
     """``scene`` with a LAMMPS step fine enough for the planned sample interval
-    (:func:`granlmp.lammps.inputs.largest_dt_over_tc`), unchanged where the default is.
+    (:func:`granlmp.lammps.run_design.largest_dt_over_tc`), unchanged where the default is.
 
     With the contact in ``lammps.tc`` the contact is shortened (to two significant digits)
     at the same dt/t_c: the same steps as a finer dt_over_tc, with a smaller softness bias
