@@ -356,6 +356,21 @@ J = (1 + alpha) mu (n . (v_j - v_i)) (negative) and the kinetic energy change
 )doc");
 }
 
+// The monitors' sin and cos (unit_circle.hpp), for testing the table on its own.
+void bind_unit_circle(py::module_& m) {
+  m.def("sincos_turns",
+        [](Arr u) {
+          Arr s(u.request().shape), c(u.request().shape);
+          const edmd::UnitCircle& circle = edmd::UnitCircle::get();
+          const double* x = u.data();
+          double* ps = s.mutable_data();
+          double* pc = c.mutable_data();
+          for (py::ssize_t k = 0; k < u.size(); ++k) circle.sincos_turns(x[k], ps[k], pc[k]);
+          return py::make_tuple(s, c);
+        },
+        py::arg("u"), "(sin(2 pi u), cos(2 pi u)) from the monitors' unit-circle table.");
+}
+
 }  // namespace
 
 PYBIND11_MODULE(_core, m) {
@@ -363,6 +378,7 @@ PYBIND11_MODULE(_core, m) {
   py::register_exception<edmd::CollapseError>(m, "CollapseError", PyExc_RuntimeError);
 
   bind_collision_rule(m);
+  bind_unit_circle(m);
 
   py::class_<PySystem> c(m, "System", R"doc(
 Low-level EDMD system: one scheduled event per particle, calendar queue, cell lists.
