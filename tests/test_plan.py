@@ -94,7 +94,7 @@ def test_a_lammps_refusal_never_blocks_an_event_driven_plan(fast_rules, monkeypa
     def refuse(scene):
         raise LammpsSettingsError("lammps.dt_over_tc", "refused on purpose")
 
-    monkeypatch.setattr("granlmp.lammps.inputs.design", lambda scene, *a, **k: refuse(scene))
+    monkeypatch.setattr("granlmp.lammps.run_design.design", lambda scene, *a, **k: refuse(scene))
     p = plan(2, 0.2, 0.9, target_error=0.05, engine="edmd")
     assert "edmd" in p.cost and "lammps" not in p.cost
     assert any("not a valid lammps run" in n for n in p.notes)
